@@ -1,0 +1,32 @@
+# Compiler settings applied to optikin's own targets only (never global flags).
+add_library(optikin_warnings INTERFACE)
+target_compile_options(optikin_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+                                                  -Wnon-virtual-dtor -Wno-unused-parameter)
+if(OPTIKIN_WERROR)
+  target_compile_options(optikin_warnings INTERFACE -Werror)
+endif()
+
+if(OPTIKIN_SANITIZE)
+  string(REPLACE "," ";" _optikin_sanitizers "${OPTIKIN_SANITIZE}")
+  foreach(_s IN LISTS _optikin_sanitizers)
+    if(NOT _s MATCHES "^(address|undefined|leak|thread)$")
+      message(FATAL_ERROR "OPTIKIN_SANITIZE: unknown sanitizer '${_s}'")
+    endif()
+  endforeach()
+  add_compile_options(-fsanitize=${OPTIKIN_SANITIZE} -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${OPTIKIN_SANITIZE})
+endif()
+
+if(OPTIKIN_CLANG_TIDY)
+  find_program(OPTIKIN_CLANG_TIDY_EXE NAMES clang-tidy clang-tidy-14 REQUIRED)
+  set(OPTIKIN_CLANG_TIDY_COMMAND ${OPTIKIN_CLANG_TIDY_EXE})
+endif()
+
+# optikin_target_defaults(target): warnings and clang-tidy for one of optikin's own targets.
+function(optikin_target_defaults target)
+  target_link_libraries(${target} PRIVATE $<BUILD_INTERFACE:optikin_warnings>)
+  if(OPTIKIN_CLANG_TIDY)
+    set_target_properties(${target} PROPERTIES CXX_CLANG_TIDY "${OPTIKIN_CLANG_TIDY_COMMAND}")
+  endif()
+endfunction()
