@@ -1,1 +1,34 @@
+find_package(GTest REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core calib3d)
+include(GoogleTest)
 
+# optikin_add_test(name sources... [LIBS libs...]): one gtest executable, its tests registered
+# with CTest one by one.
+function(optikin_add_test name)
+  cmake_parse_arguments(ARG "" "" "LIBS" ${ARGN})
+  add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
+  target_link_libraries(${name} PRIVATE optikin::optikin GTest::gtest_main GTest::gmock ${ARG_LIBS})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE OPTIKIN_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+                                             OPTIKIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                             OPTIKIN_BINARY="$<TARGET_FILE:optikin_cli>")
+  optikin_target_defaults(${name})
+  gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_BINARY_DIR} DISCOVERY_MODE PRE_TEST)
+endfunction()
+
+optikin_add_test(optikin_camera_test
+  camera/camera_models_test.cc
+  camera/camera_test.cc
+  camera/sphere_test.cc)
+
+optikin_add_test(optikin_camera_opencv_test
+  camera/kannala_brandt_opencv_test.cc
+  LIBS ${OpenCV_LIBS})
+
+optikin_add_test(optikin_io_test
+  io/camera_io_test.cc
+  io/camera_io_errors_test.cc
+  LIBS ${OpenCV_LIBS})
+
+optikin_add_test(optikin_cli_test tools/cli_test.cc)
+add_dependencies(optikin_cli_test optikin_cli)

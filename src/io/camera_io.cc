@@ -374,7 +374,7 @@ Camera ReadKalibr(const YAML::Node& root, const YamlCtx& ctx, const std::string&
     if (kv.second.IsMap() && kv.second["camera_model"]) names.push_back(kv.first.as<std::string>());
   }
   std::string name = wanted;
-  if (name.empty()) name = "cam0";
+  if (name.empty()) name = names.size() == 1 ? names[0] : "cam0";
   if (std::find(names.begin(), names.end(), name) == names.end()) {
     std::string list;
     for (const auto& n : names) list += std::string(list.empty() ? "" : ", ") + n;

@@ -1,0 +1,76 @@
+// The `optikin` command as a user runs it: exit codes and what it prints.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+namespace {
+
+struct Result {
+  int code;
+  std::string out;  // stdout and stderr together
+};
+
+Result RunOptikin(const std::string& args) {
+  const std::string cmd = std::string(OPTIKIN_BINARY) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
+  const int status = pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+const std::string kData = std::string(OPTIKIN_TEST_DATA_DIR) + "/cameras/";
+
+TEST(Cli, CameraInfoDescribesTheDefaultCamera) {
+  const Result r =
+      RunOptikin("camera info " + std::string(OPTIKIN_SOURCE_DIR) + "/calib/fisheye_190.yaml");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("kannala_brandt"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("1280 x 1024"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("vertical:     190."), std::string::npos) << r.out;
+}
+
+TEST(Cli, CameraInfoJsonChoosesTheNamedCamera) {
+  const Result r = RunOptikin("camera info " + kData + "kalibr_camchain.yaml --camera cam1 --json");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("\"model\": \"double_sphere\""), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"format\": \"kalibr\""), std::string::npos) << r.out;
+}
+
+TEST(Cli, ConvertWritesALoadableFile) {
+  const auto out = std::filesystem::temp_directory_path() /
+                   ("optikin_cli_" + std::to_string(getpid()) + ".yaml");
+  Result r = RunOptikin("camera convert " + kData + "basalt_calibration.json " + out.string() +
+                        " --to kalibr");
+  EXPECT_EQ(r.code, 0) << r.out;
+  r = RunOptikin("camera info " + out.string());
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("(kalibr)"), std::string::npos) << r.out;
+  std::filesystem::remove(out);
+}
+
+TEST(Cli, ErrorsHaveDocumentedExitCodes) {
+  Result r = RunOptikin("camera info /nonexistent.yaml");
+  EXPECT_EQ(r.code, 5) << r.out;  // io
+  EXPECT_NE(r.out.find("/nonexistent.yaml"), std::string::npos);
+  r = RunOptikin("camera info " + kData + "kalibr_camchain.yaml --camera cam7");
+  EXPECT_EQ(r.code, 3) << r.out;  // input
+  EXPECT_NE(r.out.find("cam7"), std::string::npos);
+  r = RunOptikin("camera convert " + kData +
+                 "ocamcalib_calib_results.txt /tmp/never.yaml --to kalibr");
+  EXPECT_EQ(r.code, 4) << r.out;  // unsupported
+  EXPECT_FALSE(std::filesystem::exists("/tmp/never.yaml"));
+  r = RunOptikin("camera info " + kData + "opencv_fisheye.yaml --format matlab");
+  EXPECT_EQ(r.code, 2) << r.out;  // usage
+  r = RunOptikin("camera frobnicate");
+  EXPECT_EQ(r.code, 2) << r.out;
+}
+
+}  // namespace
