@@ -1,1 +1,8 @@
-
+# Google Benchmark targets: figures, not pass/fail. Run with tools/bench.sh or directly.
+find_package(benchmark REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core calib3d)
+add_executable(optikin_camera_bench camera_bench.cc)
+target_link_libraries(optikin_camera_bench PRIVATE optikin::optikin benchmark::benchmark
+                                                   ${OpenCV_LIBS})
+target_include_directories(optikin_camera_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+optikin_target_defaults(optikin_camera_bench)

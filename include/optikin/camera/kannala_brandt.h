@@ -10,6 +10,7 @@
 // increasing (or pi). Parameters: fx, fy, cx, cy [px], k1..k4 [dimensionless].
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <string>
@@ -143,28 +144,51 @@ class KannalaBrandtT {
       prev = t;
     }
     max_rho_ = D(max_theta_);
+    BuildTable();
   }
 
-  // Newton's method on d(theta) = rho, safeguarded by bisection on [0, max_theta].
+  // theta(rho) from the table, then Newton's method on d(theta) = rho. The table is fine enough
+  // that two steps reach full precision; a third confirms. Bisection takes over in the rare case
+  // Newton stalls (close to max_theta, where d' -> 0).
   bool SolveTheta(Scalar rho, Scalar* theta) const {
-    Scalar lo = 0, hi = max_theta_;
-    Scalar t = rho < max_theta_ ? rho : Scalar(0.5) * max_theta_;
-    const Scalar tol = NewtonTolerance<Scalar>() * (Scalar(1) + rho);
-    for (int it = 0; it < 60; ++it) {
-      const Scalar f = D(t) - rho;
-      (f > Scalar(0) ? hi : lo) = t;
-      const Scalar step = f / DPrime(t);
-      Scalar next = t - step;
-      if (!(next > lo && next < hi)) next = Scalar(0.5) * (lo + hi);
-      const bool done = std::abs(next - t) <= tol;
-      t = next;
-      if (done) break;
+    const Scalar x = rho * rho_to_index_;
+    const int i = std::min(int(x), kTableSize - 2);
+    const Scalar f = x - Scalar(i);
+    Scalar t = theta_table_[i] + f * (theta_table_[i + 1] - theta_table_[i]);
+    const Scalar tol = NewtonTolerance<Scalar>() * (Scalar(1) + t);
+    for (int it = 0; it < 6; ++it) {
+      const Scalar step = (D(t) - rho) / DPrime(t);
+      t = std::min(std::max(t - step, Scalar(0)), max_theta_);
+      if (std::abs(step) <= tol) {
+        *theta = t;
+        return std::isfinite(t);
+      }
     }
-    if (!std::isfinite(t)) return false;
-    *theta = t;
-    return true;
+    return Bisect(rho, theta);
   }
 
+  bool Bisect(Scalar rho, Scalar* theta) const {
+    Scalar lo = 0, hi = max_theta_;
+    for (int it = 0; it < 200 && hi - lo > NewtonTolerance<Scalar>() * (Scalar(1) + hi); ++it) {
+      const Scalar mid = Scalar(0.5) * (lo + hi);
+      (D(mid) > rho ? hi : lo) = mid;
+    }
+    *theta = Scalar(0.5) * (lo + hi);
+    return std::isfinite(*theta);
+  }
+
+  void BuildTable() {
+    rho_to_index_ = Scalar(kTableSize - 1) / max_rho_;
+    theta_table_[0] = 0;
+    for (int i = 1; i < kTableSize; ++i) {
+      const Scalar rho = max_rho_ * Scalar(i) / Scalar(kTableSize - 1);
+      Bisect(rho, &theta_table_[i]);
+    }
+  }
+
+  static constexpr int kTableSize = 129;
+  std::array<Scalar, kTableSize> theta_table_{};  // theta at rho = i / rho_to_index_
+  Scalar rho_to_index_ = 0;
   Params params_;
   Scalar max_theta_ = Scalar(kPi);
   Scalar max_rho_ = Scalar(kPi);

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# The README's test command: installs what optikin needs, builds everything with warnings as
+# errors and runs the whole test suite.
+#   tools/test.sh              Release build in build/
+#   tools/test.sh --sanitize   AddressSanitizer + UndefinedBehaviorSanitizer build in build-asan/
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+if [ "${1:-}" = "--sanitize" ]; then
+  dir="$root/build-asan"
+  bash "$root/tools/build.sh" --dir "$dir" --sanitize -- -DOPTIKIN_BUILD_BENCHMARKS=OFF
+  export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:halt_on_error=1
+  export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+else
+  dir="$root/build"
+  bash "$root/tools/build.sh" --dir "$dir"
+fi
+cd "$dir"
+ctest --output-on-failure -j"$(nproc)"
