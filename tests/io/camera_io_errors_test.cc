@@ -2,8 +2,8 @@
 // line) and what was expected; never a crash, never a camera with garbage in it.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <fstream>
-#include <regex>
 #include <sstream>
 
 #include "optikin/core/error.h"

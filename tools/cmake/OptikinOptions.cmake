@@ -16,6 +16,11 @@ if(OPTIKIN_SANITIZE)
   add_compile_options(-fsanitize=${OPTIKIN_SANITIZE} -fno-omit-frame-pointer
                       -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${OPTIKIN_SANITIZE})
+  # GCC's flow analysis reports false maybe-uninitialized warnings in instrumented code (seen in
+  # libstdc++'s std::function and Eigen): keep them as warnings there, not errors.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(optikin_warnings INTERFACE -Wno-error=maybe-uninitialized)
+  endif()
 endif()
 
 if(OPTIKIN_CLANG_TIDY)
