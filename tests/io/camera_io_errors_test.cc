@@ -182,8 +182,10 @@ std::vector<BadFile> Cases() {
 
 INSTANTIATE_TEST_SUITE_P(CameraIo, BadCalibrationFile, ::testing::ValuesIn(Cases()),
                          [](const ::testing::TestParamInfo<BadFile>& i) {
-                           return std::regex_replace(i.param.label, std::regex("[^A-Za-z0-9]"),
-                                                     "_");
+                           std::string name = i.param.label;
+                           for (char& c : name)
+                             if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+                           return name;
                          });
 
 TEST(ReadCamera, MissingFileIsAnIoError) {
