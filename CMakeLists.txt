@@ -2,7 +2,7 @@ cmake_minimum_required(VERSION 3.22)
 project(optikin VERSION 0.1.0 LANGUAGES CXX)
 
 # Layers, bottom to top; each is one target and depends only on those before it:
-#   core -> camera -> io -> tools (the `optikin` command)
+#   core -> camera -> kinematics -> io -> tools (the `optikin` command)
 # The umbrella target optikin::optikin links them all.
 
 set(CMAKE_CXX_STANDARD 17)

@@ -11,12 +11,17 @@ add_library(optikin_camera STATIC camera/camera.cc camera/sphere.cc)
 target_link_libraries(optikin_camera PUBLIC optikin_core Ceres::ceres)
 optikin_target_defaults(optikin_camera)
 
+# kinematics: the rover model as a kinematic tree and forward kinematics (templated for Jets).
+add_library(optikin_kinematics STATIC kinematics/rover_model.cc)
+target_link_libraries(optikin_kinematics PUBLIC optikin_core)
+optikin_target_defaults(optikin_kinematics)
+
 # io: reading and writing the calibration files users bring (OpenCV, Kalibr, ROS, Basalt,
-# OCamCalib). Parsers are private dependencies.
-add_library(optikin_io STATIC io/camera_io.cc io/text.cc)
-target_link_libraries(optikin_io PUBLIC optikin_camera PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+# OCamCalib) and rover model files. Parsers are private dependencies.
+add_library(optikin_io STATIC io/camera_io.cc io/rover_io.cc io/text.cc io/yaml_util.cc)
+target_link_libraries(optikin_io PUBLIC optikin_camera optikin_kinematics PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
 optikin_target_defaults(optikin_io)
 
 add_library(optikin INTERFACE)
-target_link_libraries(optikin INTERFACE optikin_core optikin_camera optikin_io)
+target_link_libraries(optikin INTERFACE optikin_core optikin_camera optikin_kinematics optikin_io)
 add_library(optikin::optikin ALIAS optikin)

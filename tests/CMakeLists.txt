@@ -32,3 +32,5 @@ optikin_add_test(optikin_io_test
 
 optikin_add_test(optikin_cli_test tools/cli_test.cc)
 add_dependencies(optikin_cli_test optikin_cli)
+
+optikin_add_test(optikin_kinematics_test kinematics/rover_model_test.cc)
