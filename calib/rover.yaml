@@ -19,7 +19,7 @@ state: [front_axle_roll, front_axle_height, rear_axle_roll, rear_axle_height,
 links:
   - name: mount
     boxes:
-      - {size: [0.30, 0.36, 0.06], pose: {translation: [0, 0, -0.12]}, rgb: [0.55, 0.55, 0.52]}
+      - {size: [0.24, 0.26, 0.08], pose: {translation: [0, 0, -0.22]}, rgb: [0.55, 0.55, 0.52]}
   - name: front_axle_slide
   - name: front_axle
     boxes:

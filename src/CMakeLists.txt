@@ -22,6 +22,14 @@ add_library(optikin_io STATIC io/camera_io.cc io/rover_io.cc io/text.cc io/yaml_
 target_link_libraries(optikin_io PUBLIC optikin_camera optikin_kinematics PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
 optikin_target_defaults(optikin_io)
 
+# sim: the synthetic world (renderer, trajectories). libapriltag for the tag family's bit
+# patterns only.
+add_library(optikin_sim STATIC sim/renderer.cc)
+target_link_libraries(optikin_sim PUBLIC optikin_camera optikin_kinematics
+                                  PRIVATE apriltag::apriltag apriltag::apriltag-utils)
+optikin_target_defaults(optikin_sim)
+
 add_library(optikin INTERFACE)
-target_link_libraries(optikin INTERFACE optikin_core optikin_camera optikin_kinematics optikin_io)
+target_link_libraries(optikin INTERFACE optikin_core optikin_camera optikin_kinematics optikin_io
+                                          optikin_sim)
 add_library(optikin::optikin ALIAS optikin)

@@ -34,3 +34,6 @@ optikin_add_test(optikin_cli_test tools/cli_test.cc)
 add_dependencies(optikin_cli_test optikin_cli)
 
 optikin_add_test(optikin_kinematics_test kinematics/rover_model_test.cc)
+
+optikin_add_test(optikin_sim_test sim/renderer_test.cc
+  LIBS apriltag::apriltag apriltag::apriltag-utils)

@@ -1,0 +1,709 @@
+#include "optikin/sim/renderer.h"
+
+#include <apriltag/apriltag.h>
+#include <apriltag/tag36h11.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace optikin::sim {
+
+using kinematics::Rigid3d;
+
+namespace {
+
+constexpr double kEps = 1e-7;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kTile = 16;
+
+std::uint64_t SplitMix(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+double Hash01(std::int64_t x, std::int64_t y, std::uint64_t seed) {
+  const std::uint64_t h = SplitMix(seed ^ SplitMix(std::uint64_t(x) * 0x632BE59BD9B4E019ull ^
+                                                   std::uint64_t(y) * 0x8CB92BA72F3D8DD7ull));
+  return double(h >> 11) * (1.0 / 9007199254740992.0);
+}
+
+// Tileable multi-octave value noise in [0, 1], n x n texels, sampled bilinearly with wrap-around.
+struct Texture {
+  int n = 0;
+  std::vector<float> v;
+  static Texture Noise(int n, std::uint64_t seed, int octaves, double persistence) {
+    Texture t;
+    t.n = n;
+    t.v.assign(std::size_t(n) * n, 0.0f);
+    double amp = 1.0, total = 0.0;
+    for (int o = 0; o < octaves; ++o) {
+      const int cells = std::max(2, n >> (octaves - 1 - o));  // coarse to fine, tileable
+      const double scale = double(cells) / n;
+      for (int y = 0; y < n; ++y) {
+        for (int x = 0; x < n; ++x) {
+          const double fx = x * scale, fy = y * scale;
+          const int x0 = int(fx), y0 = int(fy);
+          const double ax = fx - x0, ay = fy - y0;
+          const double sx = ax * ax * (3 - 2 * ax), sy = ay * ay * (3 - 2 * ay);
+          auto g = [&](int i, int j) { return Hash01(i % cells, j % cells, seed + 7919 * o); };
+          const double a = g(x0, y0) + sx * (g(x0 + 1, y0) - g(x0, y0));
+          const double b = g(x0, y0 + 1) + sx * (g(x0 + 1, y0 + 1) - g(x0, y0 + 1));
+          t.v[std::size_t(y) * n + x] += float(amp * (a + sy * (b - a)));
+        }
+      }
+      total += amp;
+      amp *= persistence;
+    }
+    for (float& f : t.v) f = float(f / total);
+    return t;
+  }
+  // Bilinear sample at texel coordinates, wrapping around (n is a power of two).
+  float Sample(double x, double y) const {
+    const double fx = std::floor(x), fy = std::floor(y);
+    const int mask = n - 1;
+    const int x0 = int(std::int64_t(fx) & mask), y0 = int(std::int64_t(fy) & mask);
+    const int x1 = (x0 + 1) & mask, y1 = (y0 + 1) & mask;
+    const float ax = float(x - fx), ay = float(y - fy);
+    const float* r0 = &v[std::size_t(y0) * std::size_t(n)];
+    const float* r1 = &v[std::size_t(y1) * std::size_t(n)];
+    const float a = r0[x0] + ax * (r0[x1] - r0[x0]);
+    const float b = r1[x0] + ax * (r1[x1] - r1[x0]);
+    return a + ay * (b - a);
+  }
+};
+
+enum class Kind : std::uint8_t { kBox, kWheel, kTag, kDisc };
+
+// A drawable primitive, fixed on a link.
+struct Prim {
+  Kind kind = Kind::kBox;
+  int link = 0;
+  Rigid3d link_from_prim;
+  Vec3d half =
+      Vec3d::Zero();  // box: half sizes; wheel: (half width, radius); tag: (half extent, cell)
+  Vec3d albedo = Vec3d::Constant(0.5);
+  int tag = -1;             // index into tag bit images
+  int wheel = -1;           // index into the rover's wheel links
+  double bound_radius = 0;  // bounding sphere radius about the prim origin
+};
+
+// A primitive placed for one frame.
+struct Placed {
+  Rigid3d mount_from_prim, prim_from_mount;
+  Vec3d centre;  // bounding sphere centre in mount
+  double radius = 0;
+};
+
+struct Hit {
+  double t = kInf;
+  Vec3d n = Vec3d::UnitZ();  // normal in mount
+  Vec3d albedo = Vec3d::Zero();
+  std::uint32_t key = 0;  // primitive and feature, for edge detection
+  int prim = -1;
+};
+
+struct WheelInfo {
+  kinematics::WheelCylinder cyl;
+  std::vector<kinematics::CorrectionMarker> markers;
+};
+
+}  // namespace
+
+struct Renderer::Impl {
+  const kinematics::RoverModel rover;
+  const camera::Camera camera;
+  RenderOptions opt;
+  int w = 0, h = 0;
+  std::vector<Vec3d> rays;          // unit rays in the mount frame, per pixel
+  std::vector<std::uint8_t> valid;  // inside the lens' image circle
+  Vec3d origin = Vec3d::Zero();     // camera centre in the mount frame
+  std::vector<Prim> prims;
+  std::vector<std::array<std::uint8_t, 100>> tag_bits;  // 10 x 10, row-major, 1 = white
+  std::vector<WheelInfo> wheels;
+  Texture ground_fine, ground_coarse, tread;
+  int tiles_x = 0, tiles_y = 0;
+  std::vector<Vec3d> tile_dir;               // cone axis per tile
+  std::vector<double> tile_cos;              // cos of the cone half-angle
+  std::vector<double> tile_half;             // cone half-angle
+  std::vector<Eigen::Vector4d> tile_ground;  // ground hit bbox per tile (xmin, ymin, xmax, ymax)
+  std::array<float, 4096> gamma_lut{};       // linear [0, 1] in 4096 steps -> 8-bit
+  std::vector<float> gauss;                  // standard normal quantiles, 65536 entries
+  // Per-frame work buffers, kept between frames (a Renderer renders one frame at a time).
+  mutable std::vector<std::uint32_t> scratch_keys;
+  mutable std::vector<std::int8_t> scratch_lit;
+  mutable std::vector<std::uint8_t> scratch_edge;
+  std::vector<double> tile_sin;
+
+  Impl(const kinematics::RoverModel& r, const camera::Camera& c, const RenderOptions& o)
+      : rover(r), camera(c), opt(o), w(c.width()), h(c.height()) {
+    BuildRays();
+    BuildPrims();
+    ground_fine = Texture::Noise(512, opt.seed * 31 + 1, 6, 0.6);
+    ground_coarse = Texture::Noise(128, opt.seed * 31 + 2, 4, 0.5);
+    tread = Texture::Noise(128, opt.seed * 31 + 3, 4, 0.55);
+    BuildTiles();
+    for (int i = 0; i < 4096; ++i) gamma_lut[i] = float(255.0 * std::pow(i / 4095.0, 1.0 / 2.2));
+    gauss.resize(65536);
+    for (int i = 0; i < 65536; ++i) {  // inverse normal CDF by bisection on erf
+      const double p = (i + 0.5) / 65536.0;
+      double lo = -6, hi = 6;
+      for (int k = 0; k < 60; ++k) {
+        const double mid = 0.5 * (lo + hi);
+        (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p ? lo : hi) = mid;
+      }
+      gauss[i] = float(0.5 * (lo + hi));
+    }
+  }
+
+  void BuildRays() {
+    const Rigid3d mount_from_cam = rover.cam_from_mount.Inverse();
+    origin = mount_from_cam.t;
+    rays.assign(std::size_t(w) * h, Vec3d::Zero());
+    valid.assign(std::size_t(w) * h, 0);
+    const double max_angle = 0.5 * opt.lens_fov_deg * kPi / 180.0;
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {
+        Vec3d b;
+        if (!camera.Unproject(Vec2d(u, v), &b)) continue;
+        if (std::atan2(std::hypot(b[0], b[1]), b[2]) > max_angle) continue;
+        rays[std::size_t(v) * w + u] = mount_from_cam.R * b;
+        valid[std::size_t(v) * w + u] = 1;
+      }
+    }
+  }
+
+  void BuildPrims() {
+    apriltag_family_t* fam = tag36h11_create();
+    for (std::size_t l = 0; l < rover.links.size(); ++l) {
+      const kinematics::Link& link = rover.links[l];
+      for (const auto& b : link.boxes) {
+        Prim p;
+        p.kind = Kind::kBox;
+        p.link = int(l);
+        p.link_from_prim = b.link_from_box;
+        p.half = 0.5 * b.size;
+        p.albedo = Vec3d(b.rgb[0], b.rgb[1], b.rgb[2]);
+        p.bound_radius = p.half.norm();
+        prims.push_back(p);
+      }
+      for (const auto& t : link.tags) {
+        if (t.id < 0 || t.id >= int(fam->ncodes)) {
+          tag36h11_destroy(fam);
+          throw std::invalid_argument("tag id " + std::to_string(t.id) + " is not in tag36h11");
+        }
+        image_u8_t* im = apriltag_to_image(fam, t.id);
+        std::array<std::uint8_t, 100> bits{};
+        for (int y = 0; y < 10; ++y)
+          for (int x = 0; x < 10; ++x)
+            bits[std::size_t(y * 10 + x)] = im->buf[y * im->stride + x] > 127 ? 1 : 0;
+        image_u8_destroy(im);
+        Prim p;
+        p.kind = Kind::kTag;
+        p.link = int(l);
+        p.link_from_prim = t.link_from_tag;
+        const double cell = t.size / 8.0;
+        p.half = Vec3d(5 * cell, cell, 0);
+        p.tag = int(tag_bits.size());
+        p.bound_radius = 5 * cell * std::sqrt(2.0);
+        tag_bits.push_back(bits);
+        prims.push_back(p);
+      }
+      for (const auto& m : link.colour_markers) {
+        Prim p;
+        p.kind = Kind::kDisc;
+        p.link = int(l);
+        // Disc frame: origin at the centre, z along the normal.
+        p.link_from_prim.t = m.p_in_link;
+        const Vec3d z = m.normal_in_link.normalized();
+        const Vec3d x = z.unitOrthogonal(), y = z.cross(x);
+        p.link_from_prim.R << x, y, z;
+        p.half = Vec3d(m.radius, 0, 0);
+        p.albedo = Vec3d(m.rgb[0], m.rgb[1], m.rgb[2]);
+        p.bound_radius = m.radius;
+        prims.push_back(p);
+      }
+      if (link.wheel) {
+        Prim p;
+        p.kind = Kind::kWheel;
+        p.link = int(l);
+        p.half = Vec3d(0.5 * link.wheel->width, link.wheel->radius, 0);
+        p.albedo = Vec3d(0.42, 0.42, 0.44);
+        p.wheel = int(wheels.size());
+        p.bound_radius = std::hypot(p.half[0], p.half[1]);
+        wheels.push_back({*link.wheel, link.correction_markers});
+        prims.push_back(p);
+      }
+    }
+    tag36h11_destroy(fam);
+  }
+
+  void BuildTiles() {
+    tiles_x = (w + kTile - 1) / kTile;
+    tiles_y = (h + kTile - 1) / kTile;
+    const std::size_t n = std::size_t(tiles_x) * tiles_y;
+    tile_dir.assign(n, Vec3d::UnitZ());
+    tile_cos.assign(n, 1.0);
+    tile_half.assign(n, 0.0);
+    tile_sin.assign(n, 0.0);
+    tile_ground.assign(n, Eigen::Vector4d(kInf, kInf, -kInf, -kInf));
+    for (int ty = 0; ty < tiles_y; ++ty) {
+      for (int tx = 0; tx < tiles_x; ++tx) {
+        const std::size_t t = std::size_t(ty) * tiles_x + tx;
+        Vec3d sum = Vec3d::Zero();
+        bool any = false;
+        ForTilePixels(tx, ty, [&](int u, int v) {
+          const std::size_t i = std::size_t(v) * w + u;
+          if (!valid[i]) return;
+          sum += rays[i];
+          any = true;
+        });
+        if (!any) continue;
+        tile_dir[t] = sum.normalized();
+        double worst = 1.0;
+        ForTilePixels(tx, ty, [&](int u, int v) {
+          const std::size_t i = std::size_t(v) * w + u;
+          if (!valid[i]) return;
+          worst = std::min(worst, tile_dir[t].dot(rays[i]));
+          if (rays[i][2] < -1e-6) {  // ground hit of this ray
+            const double s = (opt.ground_z - origin[2]) / rays[i][2];
+            const Vec3d g = origin + s * rays[i];
+            Eigen::Vector4d& b = tile_ground[t];
+            b[0] = std::min(b[0], g[0]);
+            b[1] = std::min(b[1], g[1]);
+            b[2] = std::max(b[2], g[0]);
+            b[3] = std::max(b[3], g[1]);
+          }
+        });
+        // Margin: a pixel's supersamples reach half a pixel beyond its centre ray.
+        tile_half[t] = std::acos(std::min(1.0, worst)) + 0.01;
+        tile_cos[t] = std::cos(tile_half[t]);
+        tile_sin[t] = std::sin(tile_half[t]);
+      }
+    }
+  }
+
+  template <typename F>
+  void ForTilePixels(int tx, int ty, F&& f) const {
+    for (int v = ty * kTile; v < std::min(h, (ty + 1) * kTile); ++v)
+      for (int u = tx * kTile; u < std::min(w, (tx + 1) * kTile); ++u) f(u, v);
+  }
+
+  // --- intersection, in each primitive's own frame -----------------------------------------
+
+  bool Intersect(const Prim& p, const Placed& pl, std::size_t index, const Vec3d& o_m,
+                 const Vec3d& d_m, double tmax, Hit* hit, bool shade) const {
+    const Vec3d o = pl.prim_from_mount * o_m;
+    const Vec3d d = pl.prim_from_mount.R * d_m;
+    switch (p.kind) {
+      case Kind::kBox: {
+        double t0 = -kInf, t1 = kInf;
+        int axis = 0;
+        for (int a = 0; a < 3; ++a) {
+          if (std::abs(d[a]) < 1e-15) {
+            if (std::abs(o[a]) > p.half[a]) return false;
+            continue;
+          }
+          double ta = (-p.half[a] - o[a]) / d[a], tb = (p.half[a] - o[a]) / d[a];
+          if (ta > tb) std::swap(ta, tb);
+          if (ta > t0) {
+            t0 = ta;
+            axis = a;
+          }
+          t1 = std::min(t1, tb);
+        }
+        if (!(t0 <= t1) || !(t0 > kEps) || !(t0 < tmax)) return false;
+        hit->t = t0;
+        if (shade) {
+          Vec3d n = Vec3d::Zero();
+          n[axis] = d[axis] > 0 ? -1 : 1;
+          hit->n = pl.mount_from_prim.R * n;
+          hit->albedo = p.albedo;
+          hit->key = std::uint32_t(index + 1) << 8;
+        }
+        return true;
+      }
+      case Kind::kDisc:
+      case Kind::kTag: {
+        if (!(d[2] < 0) || !(o[2] > 0)) return false;  // front face only
+        const double t = -o[2] / d[2];
+        if (!(t > kEps) || !(t < tmax)) return false;
+        const double x = o[0] + t * d[0], y = o[1] + t * d[1];
+        std::uint32_t feature = 0;
+        if (p.kind == Kind::kDisc) {
+          if (x * x + y * y > p.half[0] * p.half[0]) return false;
+          if (shade) hit->albedo = p.albedo;
+        } else {
+          if (std::abs(x) >= p.half[0] || std::abs(y) >= p.half[0]) return false;
+          if (shade) {
+            const int col = std::min(9, std::max(0, int(std::floor(x / p.half[1] + 5))));
+            const int row = std::min(9, std::max(0, int(std::floor(5 - y / p.half[1]))));
+            const bool white = tag_bits[std::size_t(p.tag)][std::size_t(row * 10 + col)] != 0;
+            hit->albedo = white ? Vec3d::Constant(0.88) : Vec3d::Constant(0.04);
+            feature = white ? 1 : 0;
+          }
+        }
+        hit->t = t;
+        if (shade) {
+          hit->n = pl.mount_from_prim.R.col(2);
+          hit->key = (std::uint32_t(index + 1) << 8) | feature;
+        }
+        return true;
+      }
+      case Kind::kWheel: {
+        const double hw = p.half[0], r = p.half[1];
+        double best = tmax;
+        int part = -1;  // 0 tread, 1 cap
+        const double a = d[1] * d[1] + d[2] * d[2];
+        if (a > 1e-18) {
+          const double b = o[1] * d[1] + o[2] * d[2];
+          const double c = o[1] * o[1] + o[2] * o[2] - r * r;
+          const double disc = b * b - a * c;
+          if (disc >= 0) {
+            const double sq = std::sqrt(disc);
+            for (double t : {(-b - sq) / a, (-b + sq) / a}) {
+              if (t > kEps && t < best && std::abs(o[0] + t * d[0]) <= hw) {
+                best = t;
+                part = 0;
+                break;
+              }
+            }
+          }
+        }
+        if (std::abs(d[0]) > 1e-15) {
+          for (double side : {-hw, hw}) {
+            const double t = (side - o[0]) / d[0];
+            if (!(t > kEps) || !(t < best)) continue;
+            const double y = o[1] + t * d[1], z = o[2] + t * d[2];
+            if (y * y + z * z <= r * r) {
+              best = t;
+              part = 1;
+            }
+          }
+        }
+        if (part < 0) return false;
+        hit->t = best;
+        if (shade) ShadeWheel(p, pl, index, o + best * d, part, hit);
+        return true;
+      }
+    }
+    return false;
+  }
+
+  void ShadeWheel(const Prim& p, const Placed& pl, std::size_t index, const Vec3d& q, int part,
+                  Hit* hit) const {
+    const WheelInfo& wi = wheels[std::size_t(p.wheel)];
+    const double r = p.half[1];
+    const double phi = std::atan2(q[1], q[2]);  // material angle from +z towards +y
+    std::uint32_t feature = 0;
+    if (part == 0) {
+      hit->n = pl.mount_from_prim.R * Vec3d(0, q[1], q[2]).normalized();
+      const double arc = phi * r;
+      const double tex =
+          tread.Sample(arc / wi.cyl.tread_scale * 4.0, q[0] / wi.cyl.tread_scale * 4.0);
+      double shade = 0.22 + 0.30 * tex;
+      if (wi.cyl.grousers > 0) {
+        const double f = phi * wi.cyl.grousers / (2 * kPi);
+        if (f - std::floor(f) < 0.22) {
+          shade += 0.18;
+          feature = 2;
+        }
+      }
+      for (const auto& m : wi.markers) {
+        double dphi = std::remainder(phi - m.angle, 2 * kPi);
+        if (std::abs(dphi * r) <= 0.5 * m.length && std::abs(q[0]) <= 0.5 * m.width) {
+          shade = 0.95;
+          feature = 1;
+        }
+      }
+      hit->albedo = Vec3d::Constant(shade);
+    } else {
+      hit->n = pl.mount_from_prim.R * Vec3d(q[0] > 0 ? 1 : -1, 0, 0);
+      const double rr = std::hypot(q[1], q[2]) / r;
+      const double spoke = std::cos(5 * phi);
+      hit->albedo = Vec3d::Constant(rr < 0.35 ? 0.55 : 0.32 + 0.06 * spoke);
+      feature = rr < 0.35 ? 4 : 0;
+    }
+    hit->key = (std::uint32_t(index + 1) << 8) | feature;
+  }
+
+  // --- one frame ---------------------------------------------------------------------------
+
+  struct Frame {
+    std::vector<Placed> placed;
+    std::vector<std::vector<int>> tile_prims;   // camera-ray candidates per tile
+    std::vector<std::vector<int>> tile_shadow;  // shadow casters per tile's ground footprint
+    GroundPose ground;
+    double cos_heading = 1, sin_heading = 0;
+    std::vector<Vec3d> centre_from_origin;  // bounding sphere centre - camera centre
+  };
+
+  void Place(const double* state, const GroundPose& ground, Frame* f) const {
+    std::vector<Rigid3d> poses;
+    kinematics::ForwardKinematics(rover, state, &poses);
+    f->ground = ground;
+    f->cos_heading = std::cos(ground.heading);
+    f->sin_heading = std::sin(ground.heading);
+    f->placed.resize(prims.size());
+    f->centre_from_origin.resize(prims.size());
+    for (std::size_t i = 0; i < prims.size(); ++i) {
+      Placed& pl = f->placed[i];
+      pl.mount_from_prim = poses[std::size_t(prims[i].link)] * prims[i].link_from_prim;
+      pl.prim_from_mount = pl.mount_from_prim.Inverse();
+      pl.centre = pl.mount_from_prim.t;
+      pl.radius = prims[i].bound_radius + 1e-4;
+      f->centre_from_origin[i] = pl.centre - origin;
+    }
+    const std::size_t nt = tile_dir.size();
+    f->tile_prims.assign(nt, {});
+    f->tile_shadow.assign(nt, {});
+    const Vec3d& sun = opt.sun_in_mount;
+    for (std::size_t i = 0; i < prims.size(); ++i) {
+      const Placed& pl = f->placed[i];
+      const Vec3d rel = pl.centre - origin;
+      const double dist = rel.norm();
+      const double ang = dist > pl.radius ? std::asin(pl.radius / dist) : kPi;
+      const double cos_ang = std::cos(ang), sin_ang = std::sin(ang);
+      const Vec3d dir = rel / dist;
+      // Shadow footprint of the bounding sphere on the ground (a bounding circle).
+      const double drop = (pl.centre[2] - opt.ground_z) / std::max(sun[2], 0.05);
+      const Vec2d foot(pl.centre[0] - sun[0] * drop, pl.centre[1] - sun[1] * drop);
+      const double foot_r = pl.radius / std::max(sun[2], 0.05);
+      for (std::size_t t = 0; t < nt; ++t) {
+        if (tile_cos[t] >= 1.0 && tile_half[t] == 0.0) continue;  // no valid pixel
+        // angle(tile, dir) <= half + ang, i.e. dot >= cos(half + ang) (any overlap if >= pi)
+        const bool all = tile_half[t] + ang >= kPi;
+        if (all || tile_dir[t].dot(dir) >= tile_cos[t] * cos_ang - tile_sin[t] * sin_ang)
+          f->tile_prims[t].push_back(int(i));
+        if (opt.shadows && sun[2] > 0) {
+          const Eigen::Vector4d& b = tile_ground[t];
+          if (b[0] > b[2]) continue;
+          const double dx = std::max({b[0] - foot[0], 0.0, foot[0] - b[2]});
+          const double dy = std::max({b[1] - foot[1], 0.0, foot[1] - b[3]});
+          if (dx * dx + dy * dy <= foot_r * foot_r) f->tile_shadow[t].push_back(int(i));
+        }
+      }
+    }
+  }
+
+  bool Occluded(const Frame& f, const Vec3d& p, const std::vector<int>* candidates,
+                int skip) const {
+    const Vec3d& sun = opt.sun_in_mount;
+    auto test = [&](int i) {
+      if (i == skip) return false;
+      const Placed& pl = f.placed[std::size_t(i)];
+      const Vec3d oc = pl.centre - p;
+      const double tc = oc.dot(sun);
+      if (tc < -pl.radius) return false;
+      if (oc.squaredNorm() - tc * tc > pl.radius * pl.radius) return false;
+      Hit hh;
+      return Intersect(prims[std::size_t(i)], pl, std::size_t(i), p, sun, kInf, &hh, false);
+    };
+    if (candidates) {
+      for (int i : *candidates)
+        if (test(i)) return true;
+      return false;
+    }
+    for (std::size_t i = 0; i < prims.size(); ++i)
+      if (test(int(i))) return true;
+    return false;
+  }
+
+  // Radiance and edge key of one ray. `*sunlit` < 0: test the shadow and store the result (1 lit,
+  // 0 shadowed); >= 0: use it (the sub-samples of a pixel reuse its centre's shadow test).
+  Vec3d Trace(const Frame& f, std::size_t tile, const Vec3d& d, std::uint32_t* key,
+              int* sunlit) const {
+    Hit best;
+    for (int i : f.tile_prims[tile]) {
+      // Bounding sphere first: most candidates of a tile miss most of its rays.
+      const Vec3d& oc = f.centre_from_origin[std::size_t(i)];
+      const double tc = oc.dot(d);
+      const double r = f.placed[std::size_t(i)].radius;
+      if (oc.squaredNorm() - tc * tc > r * r || tc + r < 0) continue;
+      Hit hh;
+      if (Intersect(prims[std::size_t(i)], f.placed[std::size_t(i)], std::size_t(i), origin, d,
+                    best.t, &hh, true)) {
+        best = hh;
+        best.prim = i;
+      }
+    }
+    const Vec3d& sun = opt.sun_in_mount;
+    if (best.prim >= 0) {
+      *key = best.key;
+      const Vec3d p = origin + best.t * d;
+      double lit = std::max(0.0, best.n.dot(sun));
+      if (lit > 0 && opt.shadows) {
+        if (*sunlit < 0) *sunlit = Occluded(f, p + 1e-6 * best.n, nullptr, best.prim) ? 0 : 1;
+        lit *= *sunlit;
+      }
+      return best.albedo * (opt.ambient + opt.sun_intensity * lit);
+    }
+    if (d[2] < -1e-9) {
+      const double t = (opt.ground_z - origin[2]) / d[2];
+      const Vec3d p = origin + t * d;
+      const double c = f.cos_heading, s = f.sin_heading;
+      const double wx = f.ground.x + c * p[0] - s * p[1];
+      const double wy = f.ground.y + s * p[0] + c * p[1];
+      const double fine = ground_fine.Sample(wx / 0.002, wy / 0.002);
+      const double coarse = ground_coarse.Sample(wx / 0.05, wy / 0.05);
+      const double a = 0.25 + 0.35 * fine + 0.2 * coarse;
+      *key = 0;
+      double lit = std::max(0.0, sun[2]);
+      if (lit > 0 && opt.shadows) {
+        if (*sunlit < 0)
+          *sunlit = Occluded(f, p + Vec3d(0, 0, 1e-6), &f.tile_shadow[tile], -1) ? 0 : 1;
+        lit *= *sunlit;
+      }
+      return Vec3d(a * 1.05, a, a * 0.92) * (opt.ambient + opt.sun_intensity * lit);
+    }
+    *key = 1;
+    return Vec3d::Constant(0.01);  // sky
+  }
+
+  // Ray through a sub-pixel position, interpolated between the neighbouring pixel rays.
+  bool SubRay(double u, double v, Vec3d* d) const {
+    const int u0 = int(std::floor(u)), v0 = int(std::floor(v));
+    if (u0 < 0 || v0 < 0 || u0 + 1 >= w || v0 + 1 >= h) {
+      Vec3d b;
+      if (!camera.Unproject(Vec2d(u, v), &b)) return false;
+      *d = rover.cam_from_mount.R.transpose() * b;
+      return true;
+    }
+    const double a = u - u0, b = v - v0;
+    const std::size_t i = std::size_t(v0) * w + u0;
+    if (!valid[i] || !valid[i + 1] || !valid[i + std::size_t(w)] || !valid[i + std::size_t(w) + 1])
+      return false;
+    *d = ((1 - a) * (1 - b) * rays[i] + a * (1 - b) * rays[i + 1] + (1 - a) * b * rays[i + w] +
+          a * b * rays[i + w + 1])
+             .normalized();
+    return true;
+  }
+
+  void RenderRadiance(const double* state, const GroundPose& ground,
+                      std::vector<float>* out) const {
+    Frame f;
+    Place(state, ground, &f);
+    out->resize(std::size_t(w) * h * 3);
+    std::vector<std::uint32_t>& keys = scratch_keys;
+    std::vector<std::int8_t>& lit = scratch_lit;
+    keys.resize(std::size_t(w) * h);
+    lit.resize(std::size_t(w) * h);
+    for (int ty = 0; ty < tiles_y; ++ty) {
+      for (int tx = 0; tx < tiles_x; ++tx) {
+        const std::size_t t = std::size_t(ty) * tiles_x + tx;
+        ForTilePixels(tx, ty, [&](int u, int v) {
+          const std::size_t i = std::size_t(v) * w + u;
+          if (!valid[i]) {
+            keys[i] = 0xFFFFFFFFu;
+            float* o = &(*out)[i * 3];
+            o[0] = o[1] = o[2] = 0.0f;
+            return;
+          }
+          std::uint32_t key;
+          int sunlit = -1;
+          const Vec3d L = Trace(f, t, rays[i], &key, &sunlit);
+          keys[i] = key;
+          lit[i] = std::int8_t(sunlit);
+          float* o = &(*out)[i * 3];
+          o[0] = float(L[0]);
+          o[1] = float(L[1]);
+          o[2] = float(L[2]);
+        });
+      }
+    }
+    const int s = std::max(1, opt.supersampling);
+    if (s == 1) return;
+    std::vector<std::uint8_t>& edge = scratch_edge;
+    edge.assign(std::size_t(w) * h, 0);
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {
+        const std::size_t i = std::size_t(v) * w + u;
+        if (!valid[i]) continue;
+        if (u + 1 < w && valid[i + 1] && keys[i + 1] != keys[i]) edge[i] = edge[i + 1] = 1;
+        if (v + 1 < h && valid[i + w] && keys[i + w] != keys[i]) edge[i] = edge[i + w] = 1;
+      }
+    }
+    for (int v = 0; v < h; ++v) {
+      for (int u = 0; u < w; ++u) {
+        const std::size_t i = std::size_t(v) * w + u;
+        if (!edge[i]) continue;
+        const std::size_t t = std::size_t(v / kTile) * tiles_x + std::size_t(u / kTile);
+        Vec3d sum = Vec3d::Zero();
+        int n = 0;
+        for (int sy = 0; sy < s; ++sy) {
+          for (int sx = 0; sx < s; ++sx) {
+            Vec3d d;
+            if (!SubRay(u + (sx + 0.5) / s - 0.5, v + (sy + 0.5) / s - 0.5, &d)) continue;
+            std::uint32_t key;
+            int sunlit = lit[i];
+            sum += Trace(f, t, d, &key, &sunlit);
+            ++n;
+          }
+        }
+        if (n == 0) continue;
+        float* o = &(*out)[i * 3];
+        for (int c = 0; c < 3; ++c) o[c] = float(sum[c] / n);
+      }
+    }
+  }
+
+  Image Finish(const std::vector<float>& radiance, const FrameLighting& light,
+               std::uint64_t frame) const {
+    Image img;
+    img.width = w;
+    img.height = h;
+    img.rgb.assign(std::size_t(w) * h * 3, 0);
+    const std::uint64_t fseed = SplitMix(opt.seed * 0x9E37ull + frame);
+    const float sigma = float(opt.noise_sigma);
+    for (std::size_t i = 0; i < std::size_t(w) * h; ++i) {
+      if (!valid[i]) continue;
+      const std::uint64_t r = SplitMix(fseed ^ (i * 0xD6E8FEB86659FD93ull));
+      for (int c = 0; c < 3; ++c) {
+        const double lin =
+            std::min(1.0, std::max(0.0, radiance[i * 3 + std::size_t(c)] * light.exposure));
+        float dn = gamma_lut[std::size_t(lin * 4095.0 + 0.5)];
+        if (sigma > 0) dn += sigma * gauss[(r >> (16 * c)) & 0xFFFF];
+        img.rgb[i * 3 + std::size_t(c)] = std::uint8_t(std::min(255.0f, std::max(0.0f, dn + 0.5f)));
+      }
+    }
+    return img;
+  }
+};
+
+Renderer::Renderer(const kinematics::RoverModel& rover, const camera::Camera& camera,
+                   const RenderOptions& options)
+    : options_(options), impl_(std::make_unique<Impl>(rover, camera, options)) {}
+
+Renderer::~Renderer() = default;
+
+Image Renderer::Render(const double* state, const GroundPose& ground, const FrameLighting& light,
+                       std::uint64_t frame_index) const {
+  std::vector<float> radiance;
+  impl_->RenderRadiance(state, ground, &radiance);
+  return impl_->Finish(radiance, light, frame_index);
+}
+
+Image Renderer::RenderBlurred(const std::vector<std::vector<double>>& states,
+                              const std::vector<GroundPose>& grounds, const FrameLighting& light,
+                              std::uint64_t frame_index) const {
+  if (states.empty() || states.size() != grounds.size())
+    throw std::invalid_argument("RenderBlurred: need one ground pose per state, at least one");
+  std::vector<float> sum, one;
+  for (std::size_t k = 0; k < states.size(); ++k) {
+    impl_->RenderRadiance(states[k].data(), grounds[k], &one);
+    if (sum.empty()) {
+      sum = one;
+    } else {
+      for (std::size_t i = 0; i < sum.size(); ++i) sum[i] += one[i];
+    }
+  }
+  const float inv = 1.0f / float(states.size());
+  for (float& v : sum) v *= inv;
+  return impl_->Finish(sum, light, frame_index);
+}
+
+}  // namespace optikin::sim
