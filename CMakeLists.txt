@@ -28,6 +28,7 @@ find_package(Ceres 2 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(apriltag 3 REQUIRED CONFIG)
+find_package(Threads REQUIRED)
 
 add_subdirectory(src)
 add_subdirectory(tools)

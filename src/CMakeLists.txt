@@ -18,15 +18,17 @@ optikin_target_defaults(optikin_kinematics)
 
 # io: reading and writing the calibration files users bring (OpenCV, Kalibr, ROS, Basalt,
 # OCamCalib) and rover model files. Parsers are private dependencies.
-add_library(optikin_io STATIC io/camera_io.cc io/rover_io.cc io/text.cc io/yaml_util.cc)
-target_link_libraries(optikin_io PUBLIC optikin_camera optikin_kinematics PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+add_library(optikin_io STATIC io/camera_io.cc io/log.cc io/rover_io.cc io/text.cc io/yaml_util.cc)
+target_link_libraries(optikin_io PUBLIC optikin_camera optikin_kinematics
+                                 PRIVATE yaml-cpp nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 optikin_target_defaults(optikin_io)
 
 # sim: the synthetic world (renderer, trajectories). libapriltag for the tag family's bit
 # patterns only.
-add_library(optikin_sim STATIC sim/renderer.cc)
-target_link_libraries(optikin_sim PUBLIC optikin_camera optikin_kinematics
-                                  PRIVATE apriltag::apriltag apriltag::apriltag-utils)
+add_library(optikin_sim STATIC sim/renderer.cc sim/synth.cc sim/trajectory.cc)
+target_link_libraries(optikin_sim PUBLIC optikin_camera optikin_kinematics optikin_io
+                                  PRIVATE apriltag::apriltag apriltag::apriltag-utils Threads::Threads)
 optikin_target_defaults(optikin_sim)
 
 add_library(optikin INTERFACE)

@@ -28,6 +28,7 @@ optikin_add_test(optikin_camera_opencv_test
 optikin_add_test(optikin_io_test
   io/camera_io_test.cc
   io/camera_io_errors_test.cc
+  io/log_test.cc
   LIBS ${OpenCV_LIBS})
 
 optikin_add_test(optikin_cli_test tools/cli_test.cc)
@@ -35,5 +36,5 @@ add_dependencies(optikin_cli_test optikin_cli)
 
 optikin_add_test(optikin_kinematics_test kinematics/rover_model_test.cc)
 
-optikin_add_test(optikin_sim_test sim/renderer_test.cc
+optikin_add_test(optikin_sim_test sim/renderer_test.cc sim/trajectory_test.cc sim/synth_test.cc
   LIBS apriltag::apriltag apriltag::apriltag-utils)

@@ -6,3 +6,8 @@ target_link_libraries(optikin_camera_bench PRIVATE optikin::optikin benchmark::b
                                                    ${OpenCV_LIBS})
 target_include_directories(optikin_camera_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 optikin_target_defaults(optikin_camera_bench)
+
+add_executable(optikin_render_bench render_bench.cc)
+target_link_libraries(optikin_render_bench PRIVATE optikin::optikin benchmark::benchmark)
+target_compile_definitions(optikin_render_bench PRIVATE OPTIKIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+optikin_target_defaults(optikin_render_bench)

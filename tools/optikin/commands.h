@@ -8,5 +8,6 @@ namespace optikin::tools {
 
 void RegisterCameraCommands(CLI::App& app);
 void RegisterDemoCommand(CLI::App& app);
+void RegisterSynthCommand(CLI::App& app);
 
 }  // namespace optikin::tools

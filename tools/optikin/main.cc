@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", OPTIKIN_VERSION);
   optikin::tools::RegisterCameraCommands(app);
   optikin::tools::RegisterDemoCommand(app);
+  optikin::tools::RegisterSynthCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -11,17 +11,12 @@
 #include <vector>
 
 #include "optikin/camera/camera.h"
+#include "optikin/core/image.h"
 #include "optikin/kinematics/rover_model.h"
 
 namespace optikin::sim {
 
-// 8-bit RGB image, row-major, 3 bytes per pixel.
-struct Image {
-  int width = 0, height = 0;
-  std::vector<std::uint8_t> rgb;
-  std::uint8_t* at(int u, int v) { return &rgb[(std::size_t(v) * width + u) * 3]; }
-  const std::uint8_t* at(int u, int v) const { return &rgb[(std::size_t(v) * width + u) * 3]; }
-};
+using optikin::Image;
 
 // The realism switches. The defaults are what `optikin synth` renders unless told otherwise.
 struct RenderOptions {

@@ -1,0 +1,66 @@
+// Writes a synthetic log (docs/log-format.md): the rover rendered along a trajectory, the
+// reference sensors a real rover would have, and the truth. The *true* model that renders may
+// differ from the nominal one recorded with the log (perturbations, or a given true rover).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "optikin/io/rover_io.h"
+#include "optikin/sim/renderer.h"
+#include "optikin/sim/trajectory.h"
+
+namespace optikin::sim {
+
+// How the true rover differs from the nominal one.
+struct Perturbation {
+  Vec3d cam_rotation_deg = Vec3d::Zero();    // extra rotation of cam_from_mount about x, y, z
+  Vec3d cam_translation_mm = Vec3d::Zero();  // extra translation of cam_from_mount
+  double steer_offset_deg = 0;               // added to front_steer, subtracted from rear_steer
+  double roll_offset_deg = 0;                // added to front_axle_roll, subtracted from rear
+  bool any() const {
+    return cam_rotation_deg.squaredNorm() > 0 || cam_translation_mm.squaredNorm() > 0 ||
+           steer_offset_deg != 0 || roll_offset_deg != 0;
+  }
+};
+// The `calibration` preset's default: 1 deg about each axis, 5 mm, 2 deg steering, 1 deg roll.
+Perturbation CalibrationPerturbation();
+// The nominal rover with a perturbation applied (zero offsets and cam_from_mount).
+kinematics::RoverModel Perturb(const kinematics::RoverModel& nominal, const Perturbation& p);
+
+struct SynthOptions {
+  std::string preset = "short";
+  std::uint64_t seed = 1;
+  double fps = 15;
+  std::optional<double> duration_s;  // overrides the preset's
+  std::optional<int> width, height;  // render at another size (the camera is scaled)
+  bool jpeg = false;                 // JPEG (quality 95) instead of PNG
+  RenderOptions render;
+  double lighting_variation = 0.08;          // relative exposure drift over the log (smooth)
+  int motion_blur_samples = 1;               // sub-frames per frame (1: off)
+  double exposure_time_s = 0.01;             // the exposure the sub-frames span
+  double frame_drop_probability = 0;         // frames rendered but not written
+  std::optional<Perturbation> perturbation;  // default: the preset's (calibration: perturbed)
+  std::string true_rover_file;               // render with this rover instead (its camera too)
+  int threads = 2;
+};
+
+struct SynthResult {
+  int frames_written = 0;
+  int frames_dropped = 0;
+  double seconds = 0;
+};
+
+// `nominal_rover_file` is the rover (and, through it, the camera) a user would pass in; it is
+// recorded with the log. progress(done, total) is called after each frame.
+SynthResult Synthesize(const std::string& nominal_rover_file, const SynthOptions& options,
+                       const std::string& out_dir,
+                       const std::function<void(int, int)>& progress = nullptr);
+
+// A camera of another image size: pinhole part scaled about the pixel-centre convention.
+// Throws UnsupportedError for models without a focal length (Scaramuzza).
+camera::Camera ScaleCamera(const camera::Camera& camera, int width, int height);
+
+}  // namespace optikin::sim

@@ -1,0 +1,51 @@
+// Plausible driving over rough terrain: every joint of the rover as a smooth function of time,
+// the rover's path on the ground, and wheel angles consistent with the driving speed and the
+// Ackermann geometry. Presets echo the poster's logs.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "optikin/kinematics/rover_model.h"
+#include "optikin/sim/renderer.h"
+
+namespace optikin::sim {
+
+struct TrajectoryOptions {
+  double duration_s = 10;
+  double max_roll = DegToRad(12);   // [rad] axle roll amplitude bound
+  double max_height = 0.04;         // [m] axle height amplitude bound
+  double max_steer = DegToRad(30);  // [rad] steering bound
+  double mean_speed = 0.2;          // [m/s] typical driving speed
+  double roughness = 1.0;           // scales roll and height motion (0: flat ground)
+  bool excite_all = false;          // calibration manoeuvre: sweep every joint through its range
+  std::uint64_t seed = 1;
+};
+
+// Names of the presets: short, dataset1, dataset2, dataset3, calibration.
+std::vector<std::string> TrajectoryPresets();
+// The options of a preset (duration, seed offset, excitation); throws UsageError when unknown.
+TrajectoryOptions PresetOptions(const std::string& preset, std::uint64_t seed);
+
+// A trajectory sampled finely (200 Hz) and interpolated linearly in between.
+class Trajectory {
+ public:
+  // Joints named front/rear_axle_roll, _height, front/rear_steer and wheel_* of the rover drive
+  // the motion; other state joints stay at zero. Wheel angles integrate each wheel's rolling speed.
+  Trajectory(const kinematics::RoverModel& rover, const TrajectoryOptions& options);
+
+  double duration_s() const { return duration_s_; }
+  // The state vector at time t [s] (clamped to [0, duration]); wheel angles are unwrapped.
+  std::vector<double> StateAt(double t_s) const;
+  GroundPose GroundAt(double t_s) const;
+
+ private:
+  double dt_ = 0.005;
+  double duration_s_ = 0;
+  int num_states_ = 0;
+  std::vector<double> states_;  // row-major, num_states_ per sample
+  std::vector<GroundPose> grounds_;
+};
+
+}  // namespace optikin::sim

@@ -1,0 +1,218 @@
+#include "optikin/io/log.h"
+
+#include <cmath>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+#include "optikin/core/error.h"
+#include "text.h"
+
+namespace optikin::io {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::vector<std::string> SplitCsv(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cell;
+  std::istringstream ss(line);
+  while (std::getline(ss, cell, ',')) out.push_back(cell);
+  if (!line.empty() && line.back() == ',') out.emplace_back();
+  return out;
+}
+
+std::string Trim(const std::string& s) {
+  const std::size_t a = s.find_first_not_of(" \t\r");
+  if (a == std::string::npos) return "";
+  const std::size_t b = s.find_last_not_of(" \t\r");
+  return s.substr(a, b - a + 1);
+}
+
+TimestampNs ParseTimestamp(const std::string& file, int line, const std::string& cell) {
+  const std::string c = Trim(cell);
+  if (c.empty() || c.find_first_not_of("0123456789") != std::string::npos || c.size() > 19)
+    throw InputError(file, "line " + std::to_string(line),
+                     "expected a time stamp in integer nanoseconds, got '" + c + "'");
+  return std::stoll(c);
+}
+
+std::vector<std::string> Lines(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream ss(text);
+  std::string l;
+  while (std::getline(ss, l)) {
+    if (!l.empty() && l.back() == '\r') l.pop_back();
+    lines.push_back(l);
+  }
+  return lines;
+}
+
+void CheckIncreasing(const std::string& file, int line, TimestampNs prev, TimestampNs t,
+                     bool first) {
+  if (first) return;
+  if (t == prev)
+    throw InputError(file, "line " + std::to_string(line),
+                     "duplicate time stamp " + std::to_string(t));
+  if (t < prev)
+    throw InputError(
+        file, "line " + std::to_string(line),
+        "time stamps must increase: " + std::to_string(t) + " after " + std::to_string(prev));
+}
+
+}  // namespace
+
+std::vector<CameraFrame> ReadCameraIndex(const std::string& path) {
+  const std::vector<std::string> lines = Lines(internal::ReadFile(path));
+  if (lines.empty() || Trim(lines[0]).rfind("#", 0) != 0)
+    throw InputError(path, "line 1", "expected the header `#timestamp [ns],filename`");
+  const auto header = SplitCsv(lines[0]);
+  if (header.size() != 2 || Trim(header[1]) != "filename")
+    throw InputError(path, "line 1",
+                     "expected the header `#timestamp [ns],filename`, got `" + lines[0] + "`");
+  std::vector<CameraFrame> frames;
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    const int ln = int(i + 1);
+    if (Trim(lines[i]).empty()) continue;
+    const auto cells = SplitCsv(lines[i]);
+    if (cells.size() != 2)
+      throw InputError(
+          path, "line " + std::to_string(ln),
+          "expected 2 columns (timestamp, filename), got " + std::to_string(cells.size()));
+    CameraFrame f;
+    f.timestamp_ns = ParseTimestamp(path, ln, cells[0]);
+    f.filename = Trim(cells[1]);
+    if (f.filename.empty() || f.filename.find("..") != std::string::npos || f.filename[0] == '/')
+      throw InputError(path, "line " + std::to_string(ln),
+                       "expected a file name inside cam0/data/, got '" + f.filename + "'");
+    CheckIncreasing(path, ln, frames.empty() ? 0 : frames.back().timestamp_ns, f.timestamp_ns,
+                    frames.empty());
+    frames.push_back(f);
+  }
+  return frames;
+}
+
+void WriteCameraIndex(const std::string& path, const std::vector<CameraFrame>& frames) {
+  std::string s = "#timestamp [ns],filename\n";
+  for (const auto& f : frames) s += std::to_string(f.timestamp_ns) + "," + f.filename + "\n";
+  internal::WriteFileAtomic(path, s);
+}
+
+JointTable ReadJointTable(const std::string& path) {
+  const std::vector<std::string> lines = Lines(internal::ReadFile(path));
+  if (lines.empty() || Trim(lines[0]).rfind("#", 0) != 0)
+    throw InputError(path, "line 1", "expected the header `#timestamp [ns],<joint>,...`");
+  JointTable t;
+  const auto header = SplitCsv(lines[0]);
+  for (std::size_t c = 1; c < header.size(); ++c) {
+    const std::string name = Trim(header[c]);
+    if (name.empty())
+      throw InputError(path, "line 1", "column " + std::to_string(c + 1) + " has no joint name");
+    for (const auto& n : t.joints)
+      if (n == name) throw InputError(path, "line 1", "joint `" + name + "` appears twice");
+    t.joints.push_back(name);
+  }
+  if (t.joints.empty()) throw InputError(path, "line 1", "expected at least one joint column");
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    const int ln = int(i + 1);
+    if (Trim(lines[i]).empty()) continue;
+    const auto cells = SplitCsv(lines[i]);
+    if (cells.size() != header.size())
+      throw InputError(path, "line " + std::to_string(ln),
+                       "expected " + std::to_string(header.size()) + " columns, got " +
+                           std::to_string(cells.size()));
+    const TimestampNs ts = ParseTimestamp(path, ln, cells[0]);
+    CheckIncreasing(path, ln, t.timestamps_ns.empty() ? 0 : t.timestamps_ns.back(), ts,
+                    t.timestamps_ns.empty());
+    std::vector<double> row;
+    for (std::size_t c = 1; c < cells.size(); ++c) {
+      const std::string cell = Trim(cells[c]);
+      double v = JointTable::kEmpty;
+      if (!cell.empty() && !internal::ParseFiniteDouble(cell, &v))
+        throw InputError(path, "line " + std::to_string(ln) + ", column `" + t.joints[c - 1] + "`",
+                         "expected a finite number or an empty cell, got '" + cell + "'");
+      row.push_back(v);
+    }
+    t.timestamps_ns.push_back(ts);
+    t.rows.push_back(std::move(row));
+  }
+  return t;
+}
+
+void WriteJointTable(const std::string& path, const JointTable& table) {
+  std::string s = "#timestamp [ns]";
+  for (const auto& j : table.joints) s += "," + j;
+  s += "\n";
+  for (std::size_t i = 0; i < table.rows.size(); ++i) {
+    s += std::to_string(table.timestamps_ns[i]);
+    for (double v : table.rows[i])
+      s += "," + (std::isnan(v) ? std::string() : internal::FormatDouble(v));
+    s += "\n";
+  }
+  internal::WriteFileAtomic(path, s);
+}
+
+Log ReadLog(const std::string& dir) {
+  if (!fs::is_directory(dir)) throw IoError(dir + ": not a log folder (no such directory)");
+  Log log;
+  log.dir = dir;
+  const std::string index = dir + "/cam0/data.csv";
+  if (!fs::exists(index)) throw InputError(index, "", "missing: a log needs cam0/data.csv");
+  log.frames = ReadCameraIndex(index);
+  std::vector<std::string> missing;
+  for (std::size_t i = 0; i < log.frames.size(); ++i)
+    if (!fs::exists(log.ImagePath(i)))
+      missing.push_back(log.frames[i].filename + " (line " + std::to_string(i + 2) + ")");
+  if (!missing.empty()) {
+    std::string list;
+    for (std::size_t i = 0; i < std::min<std::size_t>(3, missing.size()); ++i)
+      list += (i ? ", " : "") + missing[i];
+    throw InputError(index, "",
+                     std::to_string(missing.size()) + " image file(s) missing from cam0/data/: " +
+                         list + (missing.size() > 3 ? ", ..." : ""));
+  }
+  if (fs::exists(dir + "/reference/data.csv"))
+    log.reference = ReadJointTable(dir + "/reference/data.csv");
+  if (fs::exists(dir + "/truth/data.csv")) log.truth = ReadJointTable(dir + "/truth/data.csv");
+  if (fs::exists(dir + "/camera.yaml")) log.camera_file = dir + "/camera.yaml";
+  if (fs::exists(dir + "/rover.yaml")) log.rover_file = dir + "/rover.yaml";
+  return log;
+}
+
+void WriteImage(const std::string& path, const Image& image) {
+  cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.rgb.data()));
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  std::vector<int> params;
+  const std::string ext = fs::path(path).extension().string();
+  if (ext == ".jpg" || ext == ".jpeg") params = {cv::IMWRITE_JPEG_QUALITY, 95};
+  if (ext == ".png") params = {cv::IMWRITE_PNG_COMPRESSION, 1};
+  const std::string tmp = path + ".tmp" + ext;
+  bool ok = false;
+  try {
+    ok = cv::imwrite(tmp, bgr, params);
+  } catch (const cv::Exception& e) {
+    ok = false;
+  }
+  if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw IoError(path + ": cannot write the image");
+  }
+}
+
+Image ReadImage(const std::string& path) {
+  const cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR);
+  if (bgr.empty())
+    throw IoError(path + ": cannot read the image (missing, corrupt or not an image)");
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  Image im;
+  im.width = rgb.cols;
+  im.height = rgb.rows;
+  im.rgb.assign(rgb.data, rgb.data + std::size_t(rgb.total()) * 3);
+  return im;
+}
+
+}  // namespace optikin::io

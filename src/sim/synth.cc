@@ -1,0 +1,249 @@
+#include "optikin/sim/synth.h"
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <mutex>
+#include <random>
+#include <thread>
+
+#include "optikin/core/error.h"
+#include "optikin/io/camera_io.h"
+#include "optikin/io/log.h"
+
+namespace optikin::sim {
+
+namespace fs = std::filesystem;
+
+Perturbation CalibrationPerturbation() {
+  Perturbation p;
+  p.cam_rotation_deg = Vec3d(1, 1, 1);
+  p.cam_translation_mm = Vec3d(5, 5, 5) / std::sqrt(3.0);  // 5 mm in all
+  p.steer_offset_deg = 2;
+  p.roll_offset_deg = 1;
+  return p;
+}
+
+kinematics::RoverModel Perturb(const kinematics::RoverModel& nominal, const Perturbation& p) {
+  kinematics::RoverModel r = nominal;
+  const Vec3d w = p.cam_rotation_deg * (kPi / 180.0);
+  kinematics::Rigid3d delta;
+  delta.R = kinematics::RotationAboutAxis(Vec3d::UnitZ(), w[2]) *
+            kinematics::RotationAboutAxis(Vec3d::UnitY(), w[1]) *
+            kinematics::RotationAboutAxis(Vec3d::UnitX(), w[0]);
+  delta.t = p.cam_translation_mm * 1e-3;
+  r.cam_from_mount = delta * nominal.cam_from_mount;
+  auto offset = [&](const char* joint, double deg) {
+    const int j = r.JointIndex(joint);
+    if (j >= 0) r.joints[std::size_t(j)].zero_offset += deg * kPi / 180.0;
+  };
+  offset("front_steer", p.steer_offset_deg);
+  offset("rear_steer", -p.steer_offset_deg);
+  offset("front_axle_roll", p.roll_offset_deg);
+  offset("rear_axle_roll", -p.roll_offset_deg);
+  return r;
+}
+
+camera::Camera ScaleCamera(const camera::Camera& cam, int width, int height) {
+  if (width == cam.width() && height == cam.height()) return cam;
+  const double sx = double(width) / cam.width(), sy = double(height) / cam.height();
+  auto scale = [&](auto params) {
+    params[0] *= sx;
+    params[1] *= sy;
+    params[2] = (params[2] + 0.5) * sx - 0.5;
+    params[3] = (params[3] + 0.5) * sy - 0.5;
+    return params;
+  };
+  return std::visit(
+      [&](const auto& m) -> camera::Camera {
+        using M = std::decay_t<decltype(m)>;
+        if constexpr (std::is_same_v<M, camera::Scaramuzza>) {
+          throw UnsupportedError("cannot rescale a Scaramuzza camera; render at its own size");
+        } else {
+          return camera::Camera(M(scale(m.params())), width, height, cam.name());
+        }
+      },
+      cam.model());
+}
+
+namespace {
+
+// The reference sensors of a real rover: steering and height potentiometers and wheel encoders
+// at 50 Hz, axle roll from inclinometers at 100 Hz, each with its own noise.
+io::JointTable ReferenceReadings(const kinematics::RoverModel& rover, const Trajectory& traj,
+                                 std::uint64_t seed) {
+  io::JointTable t;
+  t.joints = rover.state_names;
+  std::mt19937_64 rng(seed ^ 0x5EEDull);
+  std::normal_distribution<double> n(0, 1);
+  const double period = 0.01;  // 100 Hz grid, offset 3 ms from the camera's clock
+  for (int k = 0;; ++k) {
+    const double ts = 0.003 + k * period;
+    if (ts > traj.duration_s()) break;
+    const std::vector<double> q = traj.StateAt(ts);
+    std::vector<double> row(q.size(), io::JointTable::kEmpty);
+    for (std::size_t s = 0; s < q.size(); ++s) {
+      const std::string& name = rover.state_names[s];
+      const bool roll = name.find("roll") != std::string::npos;
+      if (!roll && k % 2 == 1) continue;  // 50 Hz sensors
+      if (roll) {
+        row[s] = q[s] + 0.0026 * n(rng);  // 0.15 deg
+      } else if (name.find("height") != std::string::npos) {
+        row[s] = q[s] + 0.0005 * n(rng);  // 0.5 mm
+      } else if (name.find("steer") != std::string::npos) {
+        row[s] = q[s] + 0.0035 * n(rng);  // 0.2 deg
+      } else {
+        const double tick = 2 * kPi / 4096;  // 12-bit wheel encoder
+        row[s] = std::round(q[s] / tick) * tick;
+      }
+    }
+    t.timestamps_ns.push_back(TimestampNs(std::llround(ts * 1e9)));
+    t.rows.push_back(row);
+  }
+  return t;
+}
+
+void WriteCameraFor(const camera::Camera& cam, const std::string& path) {
+  try {
+    io::WriteCamera(cam, path, io::CameraFormat::kOpenCv);
+  } catch (const UnsupportedError&) {
+    io::WriteCamera(cam, path, io::CameraFormat::kKalibr);
+  }
+}
+
+}  // namespace
+
+SynthResult Synthesize(const std::string& nominal_rover_file, const SynthOptions& o,
+                       const std::string& out_dir, const std::function<void(int, int)>& progress) {
+  const auto start = std::chrono::steady_clock::now();
+  if (!(o.fps > 0 && o.fps <= 1000)) throw UsageError("--fps must lie in (0, 1000]");
+  if (o.motion_blur_samples < 1) throw UsageError("--motion-blur must be at least 1");
+  if (!(o.frame_drop_probability >= 0 && o.frame_drop_probability < 1))
+    throw UsageError("--frame-drop must lie in [0, 1)");
+  TrajectoryOptions topt = PresetOptions(o.preset, o.seed);
+  if (o.duration_s) {
+    if (!(*o.duration_s > 0)) throw UsageError("--duration must be positive");
+    topt.duration_s = *o.duration_s;
+  }
+  io::RoverSetup nominal = io::ReadRoverSetup(nominal_rover_file);
+  if (o.width || o.height)
+    nominal.camera = ScaleCamera(nominal.camera, o.width.value_or(nominal.camera.width()),
+                                 o.height.value_or(nominal.camera.height()));
+  io::RoverSetup truth = nominal;
+  if (!o.true_rover_file.empty()) {
+    truth = io::ReadRoverSetup(o.true_rover_file);
+    if (truth.rover.state_names != nominal.rover.state_names)
+      throw InputError(o.true_rover_file, "state",
+                       "the true rover's state must match the nominal rover's");
+    if (o.width || o.height)
+      truth.camera = ScaleCamera(truth.camera, nominal.camera.width(), nominal.camera.height());
+  } else {
+    const Perturbation p =
+        o.perturbation ? *o.perturbation
+                       : (o.preset == "calibration" ? CalibrationPerturbation() : Perturbation());
+    truth.rover = Perturb(nominal.rover, p);
+  }
+
+  // A fresh folder: never mix old and new frames.
+  if (fs::exists(out_dir) && !fs::is_empty(out_dir))
+    throw UsageError(out_dir +
+                     ": output folder exists and is not empty; choose a new one or remove it");
+  fs::create_directories(out_dir + "/cam0/data");
+  fs::create_directories(out_dir + "/reference");
+  fs::create_directories(out_dir + "/truth");
+
+  const Trajectory traj(truth.rover, topt);
+  const int n_frames = int(std::floor(topt.duration_s * o.fps + 1e-9));
+  const double frame_period = 1.0 / o.fps;
+
+  // Which frames drop, decided up front so the result does not depend on the thread count.
+  std::mt19937_64 rng(o.seed * 7919 + 17);
+  std::uniform_real_distribution<double> u01(0, 1);
+  std::vector<char> drop(std::size_t(n_frames), 0);
+  for (int k = 0; k < n_frames; ++k) drop[std::size_t(k)] = u01(rng) < o.frame_drop_probability;
+  std::mt19937_64 lrng(o.seed * 104729 + 3);
+  std::uniform_real_distribution<double> ph(0, 2 * kPi);
+  const double p1 = ph(lrng), p2 = ph(lrng);
+
+  RenderOptions ropt = o.render;
+  ropt.seed = o.seed;
+  const std::string ext = o.jpeg ? ".jpg" : ".png";
+  std::vector<io::CameraFrame> written(static_cast<std::size_t>(n_frames));
+  std::atomic<int> next{0}, done{0};
+  std::mutex progress_mutex;
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  auto worker = [&] {
+    try {
+      const Renderer renderer(truth.rover, truth.camera, ropt);
+      for (int k = next++; k < n_frames; k = next++) {
+        const double t = k * frame_period;
+        FrameLighting light;
+        light.exposure = 1.0 + o.lighting_variation * (0.6 * std::sin(2 * kPi * t / 37.0 + p1) +
+                                                       0.4 * std::sin(2 * kPi * t / 11.0 + p2));
+        if (!drop[std::size_t(k)]) {
+          Image im;
+          if (o.motion_blur_samples == 1) {
+            const std::vector<double> q = traj.StateAt(t);
+            im = renderer.Render(q.data(), traj.GroundAt(t), light, std::uint64_t(k));
+          } else {
+            std::vector<std::vector<double>> qs;
+            std::vector<GroundPose> gs;
+            for (int s = 0; s < o.motion_blur_samples; ++s) {
+              const double ts = t + o.exposure_time_s * ((s + 0.5) / o.motion_blur_samples - 0.5);
+              qs.push_back(traj.StateAt(ts));
+              gs.push_back(traj.GroundAt(ts));
+            }
+            im = renderer.RenderBlurred(qs, gs, light, std::uint64_t(k));
+          }
+          const TimestampNs ts = TimestampNs(std::llround(t * 1e9));
+          const std::string name = std::to_string(ts) + ext;
+          io::WriteImage(out_dir + "/cam0/data/" + name, im);
+          written[std::size_t(k)] = {ts, name};
+        }
+        const int d = ++done;
+        if (progress) {
+          std::lock_guard<std::mutex> lock(progress_mutex);
+          progress(d, n_frames);
+        }
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(error_mutex);
+      if (!error) error = std::current_exception();
+      next = n_frames;  // stop the other workers
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int i = 1; i < std::max(1, o.threads); ++i) pool.emplace_back(worker);
+  worker();
+  for (auto& th : pool) th.join();
+  if (error) std::rethrow_exception(error);
+
+  SynthResult result;
+  std::vector<io::CameraFrame> frames;
+  io::JointTable truth_table;
+  truth_table.joints = truth.rover.state_names;
+  for (int k = 0; k < n_frames; ++k) {
+    if (drop[std::size_t(k)]) {
+      ++result.frames_dropped;
+      continue;
+    }
+    frames.push_back(written[std::size_t(k)]);
+    truth_table.timestamps_ns.push_back(written[std::size_t(k)].timestamp_ns);
+    truth_table.rows.push_back(traj.StateAt(k * frame_period));
+  }
+  result.frames_written = int(frames.size());
+  io::WriteCameraIndex(out_dir + "/cam0/data.csv", frames);
+  io::WriteJointTable(out_dir + "/reference/data.csv",
+                      ReferenceReadings(truth.rover, traj, o.seed));
+  io::WriteJointTable(out_dir + "/truth/data.csv", truth_table);
+  WriteCameraFor(nominal.camera, out_dir + "/camera.yaml");
+  io::WriteRover(nominal.rover, out_dir + "/rover.yaml", "camera.yaml");
+  WriteCameraFor(truth.camera, out_dir + "/truth/camera.yaml");
+  io::WriteRover(truth.rover, out_dir + "/truth/rover.yaml", "camera.yaml");
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+}  // namespace optikin::sim

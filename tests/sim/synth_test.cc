@@ -1,0 +1,119 @@
+// `Synthesize` end to end on a short, small log: the files a user records into, read back by the
+// log reader; truth beside every frame; deterministic for a seed; perturbations in truth/.
+#include "optikin/sim/synth.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "optikin/core/error.h"
+#include "optikin/io/log.h"
+
+namespace optikin::sim {
+namespace {
+
+namespace fs = std::filesystem;
+const std::string kRover = std::string(OPTIKIN_SOURCE_DIR) + "/calib/rover.yaml";
+
+std::string Dir(const std::string& name) {
+  const std::string d =
+      (fs::temp_directory_path() / ("optikin_synth_" + std::to_string(getpid()) + "_" + name))
+          .string();
+  fs::remove_all(d);
+  return d;
+}
+
+std::string Slurp(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+SynthOptions Small() {
+  SynthOptions o;
+  o.preset = "short";
+  o.duration_s = 0.5;
+  o.fps = 10;
+  o.width = 320;
+  o.height = 256;
+  return o;
+}
+
+TEST(Synthesize, WritesALogTheReaderAccepts) {
+  const std::string d = Dir("basic");
+  const SynthResult r = Synthesize(kRover, Small(), d);
+  EXPECT_EQ(r.frames_written, 5);
+  const io::Log log = io::ReadLog(d);
+  ASSERT_EQ(log.frames.size(), 5u);
+  EXPECT_EQ(log.frames[1].timestamp_ns, 100000000);
+  ASSERT_TRUE(log.truth && log.reference);
+  EXPECT_EQ(log.truth->timestamps_ns.size(), 5u);
+  EXPECT_EQ(log.truth->joints.size(), 10u);
+  EXPECT_EQ(log.reference->joints, log.truth->joints);
+  EXPECT_GT(log.reference->timestamps_ns.size(), 40u);  // 100 Hz over 0.5 s
+  const Image im = io::ReadImage(log.ImagePath(2));
+  EXPECT_EQ(im.width, 320);
+  EXPECT_EQ(im.height, 256);
+  // The recorded rover and camera load, and the camera is the rescaled one.
+  const io::RoverSetup nominal = io::ReadRoverSetup(log.rover_file);
+  EXPECT_EQ(nominal.camera.width(), 320);
+  const io::RoverSetup truth = io::ReadRoverSetup(d + "/truth/rover.yaml");
+  EXPECT_EQ(truth.rover.state_names, nominal.rover.state_names);
+  // Refuses to write into a folder that already holds a log.
+  EXPECT_THROW(Synthesize(kRover, Small(), d), UsageError);
+  fs::remove_all(d);
+}
+
+TEST(Synthesize, SameSeedSameFiles) {
+  const std::string a = Dir("seed_a"), b = Dir("seed_b");
+  SynthOptions o = Small();
+  o.threads = 1;
+  Synthesize(kRover, o, a);
+  o.threads = 2;  // the thread count must not change the result
+  Synthesize(kRover, o, b);
+  for (const char* f : {"cam0/data.csv", "reference/data.csv", "truth/data.csv", "rover.yaml",
+                        "cam0/data/300000000.png"})
+    EXPECT_EQ(Slurp(a + "/" + f), Slurp(b + "/" + f)) << f;
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
+TEST(Synthesize, CalibrationPresetRendersAPerturbedTruth) {
+  const std::string d = Dir("calib");
+  SynthOptions o = Small();
+  o.preset = "calibration";
+  Synthesize(kRover, o, d);
+  const kinematics::RoverModel nominal = io::ReadRover(d + "/rover.yaml");
+  const kinematics::RoverModel truth = io::ReadRover(d + "/truth/rover.yaml");
+  const auto& js = truth.joints[std::size_t(truth.JointIndex("front_steer"))];
+  EXPECT_NEAR(RadToDeg(js.zero_offset), 2.0, 1e-9);
+  EXPECT_NEAR(RadToDeg(truth.joints[std::size_t(truth.JointIndex("front_axle_roll"))].zero_offset),
+              1.0, 1e-9);
+  const Eigen::AngleAxisd delta(
+      Mat3d(truth.cam_from_mount.R * nominal.cam_from_mount.R.transpose()));
+  EXPECT_NEAR(RadToDeg(delta.angle()), std::sqrt(3.0), 0.01);  // 1 deg about each axis
+  EXPECT_NEAR((truth.cam_from_mount.t - nominal.cam_from_mount.t).norm(), 0.005, 1e-9);
+  EXPECT_EQ(nominal.joints[std::size_t(nominal.JointIndex("front_steer"))].zero_offset, 0.0);
+  fs::remove_all(d);
+}
+
+TEST(Synthesize, DroppedFramesLeaveGapsAndNoTruth) {
+  const std::string d = Dir("drops");
+  SynthOptions o = Small();
+  o.duration_s = 2.0;
+  o.frame_drop_probability = 0.3;
+  const SynthResult r = Synthesize(kRover, o, d);
+  EXPECT_EQ(r.frames_written + r.frames_dropped, 20);
+  EXPECT_GT(r.frames_dropped, 0);
+  const io::Log log = io::ReadLog(d);
+  EXPECT_EQ(int(log.frames.size()), r.frames_written);
+  EXPECT_EQ(int(log.truth->timestamps_ns.size()), r.frames_written);
+  fs::remove_all(d);
+}
+
+}  // namespace
+}  // namespace optikin::sim
