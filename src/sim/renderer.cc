@@ -95,7 +95,8 @@ struct Prim {
 // A primitive placed for one frame.
 struct Placed {
   Rigid3d mount_from_prim, prim_from_mount;
-  Vec3d centre;  // bounding sphere centre in mount
+  Vec3d camera_in_prim;  // the camera centre in the primitive's frame
+  Vec3d centre;          // bounding sphere centre in mount
   double radius = 0;
 };
 
@@ -148,9 +149,9 @@ struct Renderer::Impl {
     tread = Texture::Noise(128, opt.seed * 31 + 3, 4, 0.55);
     BuildTiles();
     for (int i = 0; i < 4096; ++i) gamma_lut[i] = float(255.0 * std::pow(i / 4095.0, 1.0 / 2.2));
-    gauss.resize(65536);
-    for (int i = 0; i < 65536; ++i) {  // inverse normal CDF by bisection on erf
-      const double p = (i + 0.5) / 65536.0;
+    gauss.resize(4096);
+    for (int i = 0; i < 4096; ++i) {  // inverse normal CDF by bisection on erf
+      const double p = (i + 0.5) / 4096.0;
       double lo = -6, hi = 6;
       for (int k = 0; k < 60; ++k) {
         const double mid = 0.5 * (lo + hi);
@@ -297,7 +298,13 @@ struct Renderer::Impl {
 
   bool Intersect(const Prim& p, const Placed& pl, std::size_t index, const Vec3d& o_m,
                  const Vec3d& d_m, double tmax, Hit* hit, bool shade) const {
-    const Vec3d o = pl.prim_from_mount * o_m;
+    return IntersectLocal(p, pl, index, pl.prim_from_mount * o_m, d_m, tmax, hit, shade);
+  }
+
+  // `o` is the ray origin already in the primitive's frame (the camera centre's is computed once
+  // per frame), `d_m` the direction in the mount frame.
+  bool IntersectLocal(const Prim& p, const Placed& pl, std::size_t index, const Vec3d& o,
+                      const Vec3d& d_m, double tmax, Hit* hit, bool shade) const {
     const Vec3d d = pl.prim_from_mount.R * d_m;
     switch (p.kind) {
       case Kind::kBox: {
@@ -414,7 +421,8 @@ struct Renderer::Impl {
         }
       }
       for (const auto& m : wi.markers) {
-        double dphi = std::remainder(phi - m.angle, 2 * kPi);
+        double dphi = phi - m.angle;  // wrap to [-pi, pi]
+        dphi -= 2 * kPi * std::floor((dphi + kPi) / (2 * kPi));
         if (std::abs(dphi * r) <= 0.5 * m.length && std::abs(q[0]) <= 0.5 * m.width) {
           shade = 0.95;
           feature = 1;
@@ -456,6 +464,7 @@ struct Renderer::Impl {
       pl.prim_from_mount = pl.mount_from_prim.Inverse();
       pl.centre = pl.mount_from_prim.t;
       pl.radius = prims[i].bound_radius + 1e-4;
+      pl.camera_in_prim = pl.prim_from_mount * origin;
       f->centre_from_origin[i] = pl.centre - origin;
     }
     const std::size_t nt = tile_dir.size();
@@ -525,8 +534,9 @@ struct Renderer::Impl {
       const double r = f.placed[std::size_t(i)].radius;
       if (oc.squaredNorm() - tc * tc > r * r || tc + r < 0) continue;
       Hit hh;
-      if (Intersect(prims[std::size_t(i)], f.placed[std::size_t(i)], std::size_t(i), origin, d,
-                    best.t, &hh, true)) {
+      const Placed& pl = f.placed[std::size_t(i)];
+      if (IntersectLocal(prims[std::size_t(i)], pl, std::size_t(i), pl.camera_in_prim, d, best.t,
+                         &hh, true)) {
         best = hh;
         best.prim = i;
       }
@@ -548,8 +558,8 @@ struct Renderer::Impl {
       const double c = f.cos_heading, s = f.sin_heading;
       const double wx = f.ground.x + c * p[0] - s * p[1];
       const double wy = f.ground.y + s * p[0] + c * p[1];
-      const double fine = ground_fine.Sample(wx / 0.002, wy / 0.002);
-      const double coarse = ground_coarse.Sample(wx / 0.05, wy / 0.05);
+      const double fine = ground_fine.Sample(wx * 500.0, wy * 500.0);    // 2 mm texels
+      const double coarse = ground_coarse.Sample(wx * 20.0, wy * 20.0);  // 5 cm texels
       const double a = 0.25 + 0.35 * fine + 0.2 * coarse;
       *key = 0;
       double lit = std::max(0.0, sun[2]);
@@ -560,8 +570,8 @@ struct Renderer::Impl {
       }
       return Vec3d(a * 1.05, a, a * 0.92) * (opt.ambient + opt.sun_intensity * lit);
     }
-    *key = 1;
-    return Vec3d::Constant(0.01);  // sky
+    *key = 0;  // sky: like the ground, not an edge worth supersampling (the horizon)
+    return Vec3d::Constant(0.01);
   }
 
   // Ray through a sub-pixel position, interpolated between the neighbouring pixel rays.
@@ -583,11 +593,12 @@ struct Renderer::Impl {
     return true;
   }
 
-  void RenderRadiance(const double* state, const GroundPose& ground,
-                      std::vector<float>* out) const {
+  // Renders one instant, handing each pixel's radiance to `sink`: sink.Set(i, L) for a valid
+  // pixel (called again for edge pixels once supersampled), sink.Invalid(i) outside the lens.
+  template <typename Sink>
+  void RenderCore(const double* state, const GroundPose& ground, Sink& sink) const {
     Frame f;
     Place(state, ground, &f);
-    out->resize(std::size_t(w) * h * 3);
     std::vector<std::uint32_t>& keys = scratch_keys;
     std::vector<std::int8_t>& lit = scratch_lit;
     keys.resize(std::size_t(w) * h);
@@ -599,19 +610,14 @@ struct Renderer::Impl {
           const std::size_t i = std::size_t(v) * w + u;
           if (!valid[i]) {
             keys[i] = 0xFFFFFFFFu;
-            float* o = &(*out)[i * 3];
-            o[0] = o[1] = o[2] = 0.0f;
+            sink.Invalid(i);
             return;
           }
           std::uint32_t key;
           int sunlit = -1;
-          const Vec3d L = Trace(f, t, rays[i], &key, &sunlit);
+          sink.Set(i, Trace(f, t, rays[i], &key, &sunlit));
           keys[i] = key;
           lit[i] = std::int8_t(sunlit);
-          float* o = &(*out)[i * 3];
-          o[0] = float(L[0]);
-          o[1] = float(L[1]);
-          o[2] = float(L[2]);
         });
       }
     }
@@ -644,33 +650,77 @@ struct Renderer::Impl {
             ++n;
           }
         }
-        if (n == 0) continue;
-        float* o = &(*out)[i * 3];
-        for (int c = 0; c < 3; ++c) o[c] = float(sum[c] / n);
+        if (n > 0) sink.Set(i, Vec3d(sum / n));
       }
     }
   }
 
-  Image Finish(const std::vector<float>& radiance, const FrameLighting& light,
-               std::uint64_t frame) const {
-    Image img;
-    img.width = w;
-    img.height = h;
-    img.rgb.assign(std::size_t(w) * h * 3, 0);
-    const std::uint64_t fseed = SplitMix(opt.seed * 0x9E37ull + frame);
-    const float sigma = float(opt.noise_sigma);
-    for (std::size_t i = 0; i < std::size_t(w) * h; ++i) {
-      if (!valid[i]) continue;
+  struct RadianceSink {
+    std::vector<float>* out;
+    void Set(std::size_t i, const Vec3d& L) {
+      float* o = &(*out)[i * 3];
+      o[0] = float(L[0]);
+      o[1] = float(L[1]);
+      o[2] = float(L[2]);
+    }
+    void Invalid(std::size_t i) {
+      float* o = &(*out)[i * 3];
+      o[0] = o[1] = o[2] = 0.0f;
+    }
+  };
+
+  // Exposure, gamma, sensor noise and 8-bit quantisation, pixel by pixel, straight into the image
+  // (no radiance buffer in between).
+  struct ImageSink {
+    const Impl* impl;
+    Image* img;
+    double exposure;
+    std::uint64_t fseed;
+    float sigma;
+    void Set(std::size_t i, const Vec3d& L) {
       const std::uint64_t r = SplitMix(fseed ^ (i * 0xD6E8FEB86659FD93ull));
       for (int c = 0; c < 3; ++c) {
-        const double lin =
-            std::min(1.0, std::max(0.0, radiance[i * 3 + std::size_t(c)] * light.exposure));
-        float dn = gamma_lut[std::size_t(lin * 4095.0 + 0.5)];
-        if (sigma > 0) dn += sigma * gauss[(r >> (16 * c)) & 0xFFFF];
-        img.rgb[i * 3 + std::size_t(c)] = std::uint8_t(std::min(255.0f, std::max(0.0f, dn + 0.5f)));
+        const double lin = std::min(1.0, std::max(0.0, L[c] * exposure));
+        float dn = impl->gamma_lut[std::size_t(lin * 4095.0 + 0.5)];
+        if (sigma > 0) dn += sigma * impl->gauss[(r >> (20 * c)) & 0xFFF];
+        img->rgb[i * 3 + std::size_t(c)] =
+            std::uint8_t(std::min(255.0f, std::max(0.0f, dn + 0.5f)));
       }
     }
-    return img;
+    void Invalid(std::size_t i) { img->rgb[i * 3] = img->rgb[i * 3 + 1] = img->rgb[i * 3 + 2] = 0; }
+  };
+
+  ImageSink MakeImageSink(const FrameLighting& light, std::uint64_t frame, Image* out) const {
+    out->width = w;
+    out->height = h;
+    out->rgb.resize(std::size_t(w) * h * 3);
+    return ImageSink{this, out, light.exposure, SplitMix(opt.seed * 0x9E37ull + frame),
+                     float(opt.noise_sigma)};
+  }
+
+  void RenderImage(const double* state, const GroundPose& ground, const FrameLighting& light,
+                   std::uint64_t frame, Image* out) const {
+    ImageSink sink = MakeImageSink(light, frame, out);
+    RenderCore(state, ground, sink);
+  }
+
+  void RenderRadiance(const double* state, const GroundPose& ground,
+                      std::vector<float>* out) const {
+    out->resize(std::size_t(w) * h * 3);
+    RadianceSink sink{out};
+    RenderCore(state, ground, sink);
+  }
+
+  void Finish(const std::vector<float>& radiance, const FrameLighting& light, std::uint64_t frame,
+              Image* out) const {
+    ImageSink sink = MakeImageSink(light, frame, out);
+    for (std::size_t i = 0; i < std::size_t(w) * h; ++i) {
+      if (!valid[i]) {
+        sink.Invalid(i);
+      } else {
+        sink.Set(i, Vec3d(radiance[i * 3], radiance[i * 3 + 1], radiance[i * 3 + 2]));
+      }
+    }
   }
 };
 
@@ -682,9 +732,15 @@ Renderer::~Renderer() = default;
 
 Image Renderer::Render(const double* state, const GroundPose& ground, const FrameLighting& light,
                        std::uint64_t frame_index) const {
-  std::vector<float> radiance;
-  impl_->RenderRadiance(state, ground, &radiance);
-  return impl_->Finish(radiance, light, frame_index);
+  // The radiance buffer is kept between frames: allocating 15 MB per frame costs page faults.
+  Image im;
+  Render(state, ground, light, frame_index, &im);
+  return im;
+}
+
+void Renderer::Render(const double* state, const GroundPose& ground, const FrameLighting& light,
+                      std::uint64_t frame_index, Image* out) const {
+  impl_->RenderImage(state, ground, light, frame_index, out);
 }
 
 Image Renderer::RenderBlurred(const std::vector<std::vector<double>>& states,
@@ -703,7 +759,9 @@ Image Renderer::RenderBlurred(const std::vector<std::vector<double>>& states,
   }
   const float inv = 1.0f / float(states.size());
   for (float& v : sum) v *= inv;
-  return impl_->Finish(sum, light, frame_index);
+  Image im;
+  impl_->Finish(sum, light, frame_index, &im);
+  return im;
 }
 
 }  // namespace optikin::sim

@@ -177,16 +177,16 @@ SynthResult Synthesize(const std::string& nominal_rover_file, const SynthOptions
   auto worker = [&] {
     try {
       const Renderer renderer(truth.rover, truth.camera, ropt);
+      Image im;
       for (int k = next++; k < n_frames; k = next++) {
         const double t = k * frame_period;
         FrameLighting light;
         light.exposure = 1.0 + o.lighting_variation * (0.6 * std::sin(2 * kPi * t / 37.0 + p1) +
                                                        0.4 * std::sin(2 * kPi * t / 11.0 + p2));
         if (!drop[std::size_t(k)]) {
-          Image im;
           if (o.motion_blur_samples == 1) {
             const std::vector<double> q = traj.StateAt(t);
-            im = renderer.Render(q.data(), traj.GroundAt(t), light, std::uint64_t(k));
+            renderer.Render(q.data(), traj.GroundAt(t), light, std::uint64_t(k), &im);
           } else {
             std::vector<std::vector<double>> qs;
             std::vector<GroundPose> gs;

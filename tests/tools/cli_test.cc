@@ -56,6 +56,25 @@ TEST(Cli, ConvertWritesALoadableFile) {
   std::filesystem::remove(out);
 }
 
+TEST(Cli, SynthWritesALogAndRefusesToOverwriteIt) {
+  const auto out =
+      std::filesystem::temp_directory_path() / ("optikin_cli_synth_" + std::to_string(getpid()));
+  std::filesystem::remove_all(out);
+  const std::string args =
+      "synth --preset short --duration 0.2 --fps 10 --width 160 --height 128 --out " + out.string();
+  Result r = RunOptikin(args);
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("wrote 2 frames"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(out / "truth" / "data.csv"));
+  r = RunOptikin(args);
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("not empty"), std::string::npos) << r.out;
+  r = RunOptikin("synth --preset dataset9 --out " + out.string() + "_x");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("unknown preset"), std::string::npos) << r.out;
+  std::filesystem::remove_all(out);
+}
+
 TEST(Cli, ErrorsHaveDocumentedExitCodes) {
   Result r = RunOptikin("camera info /nonexistent.yaml");
   EXPECT_EQ(r.code, 5) << r.out;  // io

@@ -21,10 +21,11 @@ void RenderFrames(benchmark::State& state, const RenderOptions& o) {
   const Renderer r(Setup().rover, Setup().camera, o);
   const Trajectory traj(Setup().rover, PresetOptions("short", 1));
   int k = 0;
+  Image im;
   for (auto _ : state) {
     const double t = 0.0667 * (k % 150);
     const std::vector<double> q = traj.StateAt(t);
-    Image im = r.Render(q.data(), traj.GroundAt(t), {}, std::uint64_t(k++));
+    r.Render(q.data(), traj.GroundAt(t), {}, std::uint64_t(k++), &im);
     benchmark::DoNotOptimize(im.rgb.data());
   }
   state.counters["ms_per_frame"] = benchmark::Counter(

@@ -54,6 +54,10 @@ class Renderer {
   // sensor noise.
   Image Render(const double* state, const GroundPose& ground, const FrameLighting& light,
                std::uint64_t frame_index) const;
+  // The same into an existing image, reusing its buffer (no allocation in a render loop). A
+  // Renderer renders one frame at a time: use one per thread.
+  void Render(const double* state, const GroundPose& ground, const FrameLighting& light,
+              std::uint64_t frame_index, Image* out) const;
   // Motion blur: the average of sub-frames over the exposure, one state and ground pose each.
   Image RenderBlurred(const std::vector<std::vector<double>>& states,
                       const std::vector<GroundPose>& grounds, const FrameLighting& light,
