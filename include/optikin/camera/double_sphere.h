@@ -54,11 +54,7 @@ class DoubleSphereT {
       const Vec3<T> dk(xi * x / d1, xi * y / d1, xi * z / d1 + T(1));
       const Vec3<T> dd2 = Vec3<T>(x / d2, y / d2, T(0)) + (k / d2) * dk;
       const Vec3<T> dden = alpha * dd2 + (T(1) - alpha) * dk;
-      const T iden2 = iden * iden;
-      d_uv_d_p->row(0) = (-fx * x * iden2) * dden.transpose();
-      d_uv_d_p->row(1) = (-fy * y * iden2) * dden.transpose();
-      (*d_uv_d_p)(0, 0) += fx * iden;
-      (*d_uv_d_p)(1, 1) += fy * iden;
+      *d_uv_d_p = DivisionProjectionJacobian(fx, fy, x, y, iden, dden);
     }
     return true;
   }

@@ -48,11 +48,7 @@ class ExtendedUnifiedT {
     if (d_uv_d_p) {
       const Vec3<T> dden(alpha * beta * x / rho, alpha * beta * y / rho,
                          alpha * z / rho + (T(1) - alpha));
-      const T iden2 = iden * iden;
-      d_uv_d_p->row(0) = (-fx * x * iden2) * dden.transpose();
-      d_uv_d_p->row(1) = (-fy * y * iden2) * dden.transpose();
-      (*d_uv_d_p)(0, 0) += fx * iden;
-      (*d_uv_d_p)(1, 1) += fy * iden;
+      *d_uv_d_p = DivisionProjectionJacobian(fx, fy, x, y, iden, dden);
     }
     return true;
   }

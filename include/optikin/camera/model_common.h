@@ -34,6 +34,20 @@ constexpr Scalar NewtonTolerance() {
   return Scalar(16) * std::numeric_limits<Scalar>::epsilon();
 }
 
+// Jacobian of the division models' projection (fx x / den + cx, fy y / den + cy) with respect to
+// the point, given iden = 1 / den and dden = d den / d p (double sphere, unified, EUCM).
+template <typename T>
+Mat23<T> DivisionProjectionJacobian(const T& fx, const T& fy, const T& x, const T& y,
+                                    const T& iden, const Vec3<T>& dden) {
+  Mat23<T> J;
+  const T iden2 = iden * iden;
+  J.row(0) = (-fx * x * iden2) * dden.transpose();
+  J.row(1) = (-fy * y * iden2) * dden.transpose();
+  J(0, 0) += fx * iden;
+  J(1, 1) += fy * iden;
+  return J;
+}
+
 // Radial-tangential (Brown-Conrady) distortion of a point m on the normalised image plane, in
 // OpenCV's coefficient order k1, k2, p1, p2, k3:
 //   r2 = mx^2 + my^2, radial = 1 + k1 r2 + k2 r2^2 + k3 r2^3

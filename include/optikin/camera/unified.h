@@ -63,11 +63,7 @@ class UnifiedT {
     if (d_uv_d_p) {
       // d m / d p = (I2 | 0) / den - m (e_z + xi p / d)^T / den
       const Vec3<T> dden(xi * x / d, xi * y / d, T(1) + xi * z / d);
-      Mat23<T> J_m_p;
-      J_m_p.row(0) = (-m[0] * iden) * dden.transpose();
-      J_m_p.row(1) = (-m[1] * iden) * dden.transpose();
-      J_m_p(0, 0) += iden;
-      J_m_p(1, 1) += iden;
+      const Mat23<T> J_m_p = DivisionProjectionJacobian(T(1), T(1), x, y, iden, dden);
       Mat2<T> F = Mat2<T>::Zero();
       F(0, 0) = T(params_[0]);
       F(1, 1) = T(params_[1]);
