@@ -12,17 +12,23 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <chrono>
 #include "commands.h"
 #include "optikin/camera/sphere.h"
 #include "optikin/core/error.h"
 #include "optikin/core/types.h"
 #include "optikin/io/camera_io.h"
+#include "optikin/io/log.h"
+#include "optikin/io/rover_io.h"
+#include "optikin/sim/renderer.h"
+#include "optikin/sim/trajectory.h"
 
 namespace optikin::tools {
 namespace {
 
 struct DemoArgs {
   std::string camera = std::string(OPTIKIN_SOURCE_DIR) + "/calib/fisheye_190.yaml";
+  std::string rover = std::string(OPTIKIN_SOURCE_DIR) + "/calib/rover.yaml";
   std::string out = "out/demo";
 };
 
@@ -109,6 +115,36 @@ void RunDemo(const DemoArgs& a) {
       std::printf("  %-8s (%s)\n", io::CameraFormatName(f), e.what());
     }
   }
+
+  // The rover through that camera: one rendered frame, and where its markers project.
+  const io::RoverSetup setup = io::ReadRoverSetup(a.rover);
+  const sim::Trajectory traj(setup.rover, sim::PresetOptions("short", 1));
+  const std::vector<double> q = traj.StateAt(4.0);
+  const auto t0 = std::chrono::steady_clock::now();
+  const sim::Renderer renderer(setup.rover, setup.camera, sim::RenderOptions());
+  const auto t1 = std::chrono::steady_clock::now();
+  const Image frame = renderer.Render(q.data(), traj.GroundAt(4.0), {}, 0);
+  const auto t2 = std::chrono::steady_clock::now();
+  const std::string frame_path = a.out + "/rover_frame.png";
+  io::WriteImage(frame_path, frame);
+  std::printf("\nrover %s (%d joints) at t = 4 s of the `short` trajectory, rendered through %s:\n",
+              setup.rover.name.c_str(), setup.rover.num_states(), setup.rover.camera_file.c_str());
+  std::printf("  %s (%.0f ms set-up, %.0f ms per frame)\n", frame_path.c_str(),
+              std::chrono::duration<double, std::milli>(t1 - t0).count(),
+              std::chrono::duration<double, std::milli>(t2 - t1).count());
+  std::vector<kinematics::Rigid3d> poses;
+  kinematics::ForwardKinematics(setup.rover, q.data(), &poses);
+  std::printf("  %-10s %-17s %10s %9s\n", "marker", "on link", "u, v [px]", "off axis");
+  for (std::size_t l = 0; l < setup.rover.links.size(); ++l) {
+    for (const auto& m : setup.rover.links[l].colour_markers) {
+      const Vec3d p = setup.rover.cam_from_mount * (poses[l] * m.p_in_link);
+      Vec2d uv;
+      if (!setup.camera.Project(p, &uv)) continue;
+      std::printf("  %-10s %-17s %5.0f,%4.0f %6.1f deg\n", m.name.c_str(),
+                  setup.rover.links[l].name.c_str(), uv[0], uv[1],
+                  RadToDeg(std::atan2(std::hypot(p[0], p[1]), p[2])));
+    }
+  }
 }
 
 }  // namespace
@@ -118,6 +154,7 @@ void RegisterDemoCommand(CLI::App& app) {
   CLI::App* d =
       app.add_subcommand("demo", "Run the built-in demonstration (the README's main job)");
   d->add_option("--camera", args->camera, "Camera file to demonstrate")->capture_default_str();
+  d->add_option("--rover", args->rover, "Rover file to render")->capture_default_str();
   d->add_option("--out", args->out, "Folder for the files it writes")->capture_default_str();
   d->callback([args] { RunDemo(*args); });
 }
