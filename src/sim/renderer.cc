@@ -623,27 +623,48 @@ struct Renderer::Impl {
     }
     const int s = std::max(1, opt.supersampling);
     if (s == 1) return;
+    // Edge pixels: where the surface (or a tag cell, a marker, a grouser) changes between
+    // neighbours. Edges that touch a tag or a colour marker get the full s x s samples (their
+    // positions are what the estimator measures); other edges 2 x 2.
     std::vector<std::uint8_t>& edge = scratch_edge;
     edge.assign(std::size_t(w) * h, 0);
+    auto level = [&](std::uint32_t a, std::uint32_t b) -> std::uint8_t {
+      auto fine = [&](std::uint32_t k) {
+        const std::uint32_t prim = k >> 8;
+        if (prim == 0 || prim > prims.size()) return false;
+        const Kind kind = prims[prim - 1].kind;
+        return kind == Kind::kTag || kind == Kind::kDisc;
+      };
+      return std::uint8_t(fine(a) || fine(b) ? s : std::min(s, 2));
+    };
     for (int v = 0; v < h; ++v) {
       for (int u = 0; u < w; ++u) {
         const std::size_t i = std::size_t(v) * w + u;
         if (!valid[i]) continue;
-        if (u + 1 < w && valid[i + 1] && keys[i + 1] != keys[i]) edge[i] = edge[i + 1] = 1;
-        if (v + 1 < h && valid[i + w] && keys[i + w] != keys[i]) edge[i] = edge[i + w] = 1;
+        if (u + 1 < w && valid[i + 1] && keys[i + 1] != keys[i]) {
+          const std::uint8_t l = level(keys[i], keys[i + 1]);
+          edge[i] = std::max(edge[i], l);
+          edge[i + 1] = std::max(edge[i + 1], l);
+        }
+        if (v + 1 < h && valid[i + w] && keys[i + w] != keys[i]) {
+          const std::uint8_t l = level(keys[i], keys[i + w]);
+          edge[i] = std::max(edge[i], l);
+          edge[i + w] = std::max(edge[i + w], l);
+        }
       }
     }
     for (int v = 0; v < h; ++v) {
       for (int u = 0; u < w; ++u) {
         const std::size_t i = std::size_t(v) * w + u;
-        if (!edge[i]) continue;
+        const int n_axis = edge[i];
+        if (n_axis < 2) continue;
         const std::size_t t = std::size_t(v / kTile) * tiles_x + std::size_t(u / kTile);
         Vec3d sum = Vec3d::Zero();
         int n = 0;
-        for (int sy = 0; sy < s; ++sy) {
-          for (int sx = 0; sx < s; ++sx) {
+        for (int sy = 0; sy < n_axis; ++sy) {
+          for (int sx = 0; sx < n_axis; ++sx) {
             Vec3d d;
-            if (!SubRay(u + (sx + 0.5) / s - 0.5, v + (sy + 0.5) / s - 0.5, &d)) continue;
+            if (!SubRay(u + (sx + 0.5) / n_axis - 0.5, v + (sy + 0.5) / n_axis - 0.5, &d)) continue;
             std::uint32_t key;
             int sunlit = lit[i];
             sum += Trace(f, t, d, &key, &sunlit);
