@@ -18,6 +18,14 @@ namespace {
 constexpr double kEps = 1e-7;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kTile = 16;
+constexpr double kGroundTexel = 0.002;  // [m] the fine regolith texture's texel
+
+// floor() as an integer without a libm call (baseline x86-64 has no SSE4.1 roundsd). Valid for
+// |x| < 2^62.
+inline std::int64_t FloorInt(double x) {
+  const std::int64_t i = std::int64_t(x);
+  return i - std::int64_t(x < double(i));
+}
 
 std::uint64_t SplitMix(std::uint64_t x) {
   x += 0x9E3779B97F4A7C15ull;
@@ -64,9 +72,10 @@ struct Texture {
   }
   // Bilinear sample at texel coordinates, wrapping around (n is a power of two).
   float Sample(double x, double y) const {
-    const double fx = std::floor(x), fy = std::floor(y);
+    const std::int64_t ix = FloorInt(x), iy = FloorInt(y);
+    const double fx = double(ix), fy = double(iy);
     const int mask = n - 1;
-    const int x0 = int(std::int64_t(fx) & mask), y0 = int(std::int64_t(fy) & mask);
+    const int x0 = int(ix & mask), y0 = int(iy & mask);
     const int x1 = (x0 + 1) & mask, y1 = (y0 + 1) & mask;
     const float ax = float(x - fx), ay = float(y - fy);
     const float* r0 = &v[std::size_t(y0) * std::size_t(n)];
@@ -74,6 +83,36 @@ struct Texture {
     const float a = r0[x0] + ax * (r0[x1] - r0[x0]);
     const float b = r1[x0] + ax * (r1[x1] - r1[x0]);
     return a + ay * (b - a);
+  }
+};
+
+// A texture with its mip levels (each half the size, box-filtered), so a pixel that sees many
+// texels of far ground samples their average: no aliasing, and far fewer cache misses.
+struct MipTexture {
+  std::vector<Texture> levels;
+  explicit MipTexture(Texture base = {}) {
+    if (base.n == 0) return;
+    levels.push_back(std::move(base));
+    while (levels.back().n > 8) {
+      const Texture& up = levels.back();
+      Texture down;
+      down.n = up.n / 2;
+      down.v.resize(std::size_t(down.n) * down.n);
+      for (int y = 0; y < down.n; ++y)
+        for (int x = 0; x < down.n; ++x) {
+          const std::size_t a = std::size_t(2 * y) * up.n + 2 * x, b = a + std::size_t(up.n);
+          down.v[std::size_t(y) * down.n + x] =
+              0.25f * (up.v[a] + up.v[a + 1] + up.v[b] + up.v[b + 1]);
+        }
+      levels.push_back(std::move(down));
+    }
+  }
+  int max_level() const { return int(levels.size()) - 1; }
+  // x, y in level-0 texels.
+  float Sample(double x, double y, int level) const {
+    const double scale = 1.0 / double(1 << level);
+    return levels[std::size_t(level)].Sample(x * scale - 0.5 + 0.5 * scale,
+                                             y * scale - 0.5 + 0.5 * scale);
   }
 };
 
@@ -126,7 +165,9 @@ struct Renderer::Impl {
   std::vector<Prim> prims;
   std::vector<std::array<std::uint8_t, 100>> tag_bits;  // 10 x 10, row-major, 1 = white
   std::vector<WheelInfo> wheels;
-  Texture ground_fine, ground_coarse, tread;
+  MipTexture ground_fine;
+  Texture ground_coarse, tread;
+  std::vector<std::uint8_t> ground_level;  // mip level of the fine ground texture per pixel
   int tiles_x = 0, tiles_y = 0;
   std::vector<Vec3d> tile_dir;               // cone axis per tile
   std::vector<double> tile_cos;              // cos of the cone half-angle
@@ -144,7 +185,8 @@ struct Renderer::Impl {
       : rover(r), camera(c), opt(o), w(c.width()), h(c.height()) {
     BuildRays();
     BuildPrims();
-    ground_fine = Texture::Noise(512, opt.seed * 31 + 1, 6, 0.6);
+    ground_fine = MipTexture(Texture::Noise(512, opt.seed * 31 + 1, 6, 0.6));
+    BuildGroundLevels();
     ground_coarse = Texture::Noise(128, opt.seed * 31 + 2, 4, 0.5);
     tread = Texture::Noise(128, opt.seed * 31 + 3, 4, 0.55);
     BuildTiles();
@@ -174,6 +216,27 @@ struct Renderer::Impl {
         if (std::atan2(std::hypot(b[0], b[1]), b[2]) > max_angle) continue;
         rays[std::size_t(v) * w + u] = mount_from_cam.R * b;
         valid[std::size_t(v) * w + u] = 1;
+      }
+    }
+  }
+
+  // Per pixel, the mip level whose texels match the pixel's footprint on the ground.
+  void BuildGroundLevels() {
+    ground_level.assign(std::size_t(w) * h, 0);
+    auto ground = [&](std::size_t i, Vec3d* g) {
+      if (!valid[i] || !(rays[i][2] < -1e-9)) return false;
+      *g = origin + ((opt.ground_z - origin[2]) / rays[i][2]) * rays[i];
+      return true;
+    };
+    for (int v = 0; v + 1 < h; ++v) {
+      for (int u = 0; u + 1 < w; ++u) {
+        const std::size_t i = std::size_t(v) * w + u;
+        Vec3d g, gu, gv;
+        if (!ground(i, &g) || !ground(i + 1, &gu) || !ground(i + std::size_t(w), &gv)) continue;
+        const double footprint = std::max((gu - g).norm(), (gv - g).norm()) / kGroundTexel;
+        int level = 0;
+        while (level < ground_fine.max_level() && footprint > double(2 << level)) ++level;
+        ground_level[i] = std::uint8_t(level);
       }
     }
   }
@@ -347,8 +410,10 @@ struct Renderer::Impl {
         } else {
           if (std::abs(x) >= p.half[0] || std::abs(y) >= p.half[0]) return false;
           if (shade) {
-            const int col = std::min(9, std::max(0, int(std::floor(x / p.half[1] + 5))));
-            const int row = std::min(9, std::max(0, int(std::floor(5 - y / p.half[1]))));
+            const int col = int(
+                std::min<std::int64_t>(9, std::max<std::int64_t>(0, FloorInt(x / p.half[1] + 5))));
+            const int row = int(
+                std::min<std::int64_t>(9, std::max<std::int64_t>(0, FloorInt(5 - y / p.half[1]))));
             const bool white = tag_bits[std::size_t(p.tag)][std::size_t(row * 10 + col)] != 0;
             hit->albedo = white ? Vec3d::Constant(0.88) : Vec3d::Constant(0.04);
             feature = white ? 1 : 0;
@@ -415,14 +480,14 @@ struct Renderer::Impl {
       double shade = 0.22 + 0.30 * tex;
       if (wi.cyl.grousers > 0) {
         const double f = phi * wi.cyl.grousers / (2 * kPi);
-        if (f - std::floor(f) < 0.22) {
+        if (f - double(FloorInt(f)) < 0.22) {
           shade += 0.18;
           feature = 2;
         }
       }
       for (const auto& m : wi.markers) {
         double dphi = phi - m.angle;  // wrap to [-pi, pi]
-        dphi -= 2 * kPi * std::floor((dphi + kPi) / (2 * kPi));
+        dphi -= 2 * kPi * double(FloorInt((dphi + kPi) / (2 * kPi)));
         if (std::abs(dphi * r) <= 0.5 * m.length && std::abs(q[0]) <= 0.5 * m.width) {
           shade = 0.95;
           feature = 1;
@@ -524,8 +589,8 @@ struct Renderer::Impl {
 
   // Radiance and edge key of one ray. `*sunlit` < 0: test the shadow and store the result (1 lit,
   // 0 shadowed); >= 0: use it (the sub-samples of a pixel reuse its centre's shadow test).
-  Vec3d Trace(const Frame& f, std::size_t tile, const Vec3d& d, std::uint32_t* key,
-              int* sunlit) const {
+  Vec3d Trace(const Frame& f, std::size_t tile, const Vec3d& d, std::uint32_t* key, int* sunlit,
+              std::ptrdiff_t pixel) const {
     Hit best;
     for (int i : f.tile_prims[tile]) {
       // Bounding sphere first: most candidates of a tile miss most of its rays.
@@ -558,7 +623,8 @@ struct Renderer::Impl {
       const double c = f.cos_heading, s = f.sin_heading;
       const double wx = f.ground.x + c * p[0] - s * p[1];
       const double wy = f.ground.y + s * p[0] + c * p[1];
-      const double fine = ground_fine.Sample(wx * 500.0, wy * 500.0);    // 2 mm texels
+      const int level = pixel >= 0 ? ground_level[std::size_t(pixel)] : 0;
+      const double fine = ground_fine.Sample(wx / kGroundTexel, wy / kGroundTexel, level);
       const double coarse = ground_coarse.Sample(wx * 20.0, wy * 20.0);  // 5 cm texels
       const double a = 0.25 + 0.35 * fine + 0.2 * coarse;
       *key = 0;
@@ -576,7 +642,7 @@ struct Renderer::Impl {
 
   // Ray through a sub-pixel position, interpolated between the neighbouring pixel rays.
   bool SubRay(double u, double v, Vec3d* d) const {
-    const int u0 = int(std::floor(u)), v0 = int(std::floor(v));
+    const int u0 = int(FloorInt(u)), v0 = int(FloorInt(v));
     if (u0 < 0 || v0 < 0 || u0 + 1 >= w || v0 + 1 >= h) {
       Vec3d b;
       if (!camera.Unproject(Vec2d(u, v), &b)) return false;
@@ -615,7 +681,7 @@ struct Renderer::Impl {
           }
           std::uint32_t key;
           int sunlit = -1;
-          sink.Set(i, Trace(f, t, rays[i], &key, &sunlit));
+          sink.Set(i, Trace(f, t, rays[i], &key, &sunlit, std::ptrdiff_t(i)));
           keys[i] = key;
           lit[i] = std::int8_t(sunlit);
         });
@@ -667,7 +733,7 @@ struct Renderer::Impl {
             if (!SubRay(u + (sx + 0.5) / n_axis - 0.5, v + (sy + 0.5) / n_axis - 0.5, &d)) continue;
             std::uint32_t key;
             int sunlit = lit[i];
-            sum += Trace(f, t, d, &key, &sunlit);
+            sum += Trace(f, t, d, &key, &sunlit, std::ptrdiff_t(i));
             ++n;
           }
         }
