@@ -37,8 +37,8 @@ constexpr Scalar NewtonTolerance() {
 // Jacobian of the division models' projection (fx x / den + cx, fy y / den + cy) with respect to
 // the point, given iden = 1 / den and dden = d den / d p (double sphere, unified, EUCM).
 template <typename T>
-Mat23<T> DivisionProjectionJacobian(const T& fx, const T& fy, const T& x, const T& y,
-                                    const T& iden, const Vec3<T>& dden) {
+Mat23<T> DivisionProjectionJacobian(const T& fx, const T& fy, const T& x, const T& y, const T& iden,
+                                    const Vec3<T>& dden) {
   Mat23<T> J;
   const T iden2 = iden * iden;
   J.row(0) = (-fx * x * iden2) * dden.transpose();
