@@ -532,22 +532,24 @@ bool LooksLikeOCam(const std::string& text) {
 
 }  // namespace
 
+namespace {
+// The formats told apart without parsing YAML: Basalt (JSON) and OCamCalib (text).
+std::optional<CameraFormat> DetectNonYaml(const std::string& text, const std::string& name) {
+  if (EndsWith(name, ".json") || LooksLikeJson(text)) return CameraFormat::kBasalt;
+  if (LooksLikeOCam(text) || EndsWith(name, ".txt")) return CameraFormat::kOCamCalib;
+  return std::nullopt;
+}
+}  // namespace
+
 CameraFormat DetectCameraFormat(const std::string& text, const std::string& source_name) {
-  if (EndsWith(source_name, ".json") || LooksLikeJson(text)) return CameraFormat::kBasalt;
-  if (LooksLikeOCam(text) || EndsWith(source_name, ".txt")) return CameraFormat::kOCamCalib;
+  if (const auto f = DetectNonYaml(text, source_name)) return *f;
   return DetectYaml(LoadYaml(text, source_name), source_name);
 }
 
 Camera ReadCameraFromString(const std::string& text, const std::string& source_name,
                             const CameraReadOptions& options, CameraFormat* format_read) {
   CameraFormat format = options.format;
-  if (format == CameraFormat::kAuto) {
-    if (EndsWith(source_name, ".json") || LooksLikeJson(text)) {
-      format = CameraFormat::kBasalt;
-    } else if (LooksLikeOCam(text) || EndsWith(source_name, ".txt")) {
-      format = CameraFormat::kOCamCalib;
-    }
-  }
+  if (format == CameraFormat::kAuto) format = DetectNonYaml(text, source_name).value_or(format);
   if (format_read) *format_read = format;
   if (format == CameraFormat::kBasalt) return ReadBasalt(text, source_name, options.camera_name);
   if (format == CameraFormat::kOCamCalib) return ReadOCamCalib(text, source_name);
