@@ -233,6 +233,35 @@ TEST(Renderer, ShadowsDarkenWhatTheSunCannotSee) {
   EXPECT_EQ(brighter, 0);
 }
 
+TEST(Renderer, MotionBlurAveragesSubFramesAndExposureScales) {
+  const io::RoverSetup s = io::ReadRoverSetup(kRover);
+  const Renderer r(s.rover, s.camera, Clean());
+  std::vector<double> q0(10, 0.0), q1(10, 0.0);
+  q1[6] = q1[7] = q1[8] = q1[9] = 0.4;  // the wheels turn during the exposure
+  const Image sharp = r.Render(q0.data(), {}, {}, 0);
+  const Image one = r.RenderBlurred({q0}, {GroundPose{}}, {}, 0);
+  int max_diff = 0;  // the blur path accumulates in float: at most one step of rounding apart
+  for (std::size_t i = 0; i < sharp.rgb.size(); ++i)
+    max_diff = std::max(max_diff, std::abs(int(sharp.rgb[i]) - int(one.rgb[i])));
+  EXPECT_LE(max_diff, 1) << "one sub-frame is no blur";
+  const Image blurred = r.RenderBlurred({q0, q1}, {GroundPose{}, GroundPose{0, 0.05, 0}}, {}, 0);
+  long changed = 0;
+  for (std::size_t i = 0; i < sharp.rgb.size(); ++i) changed += sharp.rgb[i] != blurred.rgb[i];
+  EXPECT_GT(changed, 10000) << "the moving ground and wheels must smear";
+  EXPECT_THROW(r.RenderBlurred({q0, q1}, {GroundPose{}}, {}, 0), std::invalid_argument);
+  // A brighter exposure brightens every lit pixel (no noise: exactly monotonic).
+  FrameLighting bright;
+  bright.exposure = 1.3;
+  const Image b = r.Render(q0.data(), {}, bright, 0);
+  long darker = 0, brighter = 0;
+  for (std::size_t i = 0; i < sharp.rgb.size(); ++i) {
+    darker += b.rgb[i] < sharp.rgb[i];
+    brighter += b.rgb[i] > sharp.rgb[i];
+  }
+  EXPECT_EQ(darker, 0);
+  EXPECT_GT(brighter, 500000);
+}
+
 TEST(Renderer, OutsideTheLensCircleIsBlack) {
   const io::RoverSetup s = io::ReadRoverSetup(kRover);
   const Renderer r(s.rover, s.camera, RenderOptions());

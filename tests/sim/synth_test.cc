@@ -101,6 +101,25 @@ TEST(Synthesize, CalibrationPresetRendersAPerturbedTruth) {
   fs::remove_all(d);
 }
 
+TEST(Synthesize, JpegAndMotionBlurOptions) {
+  const std::string d = Dir("jpeg");
+  SynthOptions o = Small();
+  o.jpeg = true;
+  o.motion_blur_samples = 3;
+  Synthesize(kRover, o, d);
+  const io::Log log = io::ReadLog(d);
+  ASSERT_FALSE(log.frames.empty());
+  EXPECT_EQ(log.frames[0].filename.substr(log.frames[0].filename.size() - 4), ".jpg");
+  EXPECT_EQ(io::ReadImage(log.ImagePath(0)).width, 320);
+  fs::remove_all(d);
+  SynthOptions bad = Small();
+  bad.motion_blur_samples = 0;
+  EXPECT_THROW(Synthesize(kRover, bad, Dir("bad")), UsageError);
+  bad = Small();
+  bad.fps = 0;
+  EXPECT_THROW(Synthesize(kRover, bad, Dir("bad")), UsageError);
+}
+
 TEST(Synthesize, DroppedFramesLeaveGapsAndNoTruth) {
   const std::string d = Dir("drops");
   SynthOptions o = Small();
