@@ -160,7 +160,6 @@ Camera ReadOpenCv(const YAML::Node& root, const YamlCtx& ctx) {
   const YAML::Node dn =
       Require(ctx, root, "", {"distortion_coefficients", "Distortion_Coefficients"}, &dkey);
   const std::vector<double> d = AsVector(ctx, dn, dkey);
-  const std::string where = ctx.file;
 
   std::string xkey;
   if (const auto xn = FindKey(root, {"xi", "Xi"}, &xkey)) {  // cv::omnidir (Mei)

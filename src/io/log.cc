@@ -193,7 +193,7 @@ void WriteImage(const std::string& path, const Image& image) {
   bool ok = false;
   try {
     ok = cv::imwrite(tmp, bgr, params);
-  } catch (const cv::Exception& e) {
+  } catch (const cv::Exception&) {
     ok = false;
   }
   if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) {
