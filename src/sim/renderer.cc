@@ -18,7 +18,9 @@ namespace {
 constexpr double kEps = 1e-7;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kTile = 16;
+constexpr int kSuper = 4;               // tiles per super-tile side
 constexpr double kGroundTexel = 0.002;  // [m] the fine regolith texture's texel
+constexpr double kSky = 0.01;           // radiance of the sky (beyond the horizon)
 
 // floor() as an integer without a libm call (baseline x86-64 has no SSE4.1 roundsd). Valid for
 // |x| < 2^62.
@@ -110,10 +112,14 @@ struct MipTexture {
   int max_level() const { return int(levels.size()) - 1; }
   // x, y in level-0 texels.
   float Sample(double x, double y, int level) const {
-    const double scale = 1.0 / double(1 << level);
-    return levels[std::size_t(level)].Sample(x * scale - 0.5 + 0.5 * scale,
-                                             y * scale - 0.5 + 0.5 * scale);
+    const double scale = kLevelScale[level & 15];
+    const double offset = 0.5 * scale - 0.5;
+    return levels[std::size_t(level)].Sample(x * scale + offset, y * scale + offset);
   }
+  static constexpr double kLevelScale[16] = {1.0,        0.5,        0.25,        0.125,
+                                             0.0625,     0.03125,    0.015625,    0.0078125,
+                                             1.0 / 256,  1.0 / 512,  1.0 / 1024,  1.0 / 2048,
+                                             1.0 / 4096, 1.0 / 8192, 1.0 / 16384, 1.0 / 32768};
 };
 
 enum class Kind : std::uint8_t { kBox, kWheel, kTag, kDisc };
@@ -129,6 +135,9 @@ struct Prim {
   int tag = -1;             // index into tag bit images
   int wheel = -1;           // index into the rover's wheel links
   double bound_radius = 0;  // bounding sphere radius about the prim origin
+  // Tighter bounds for culling per tile: spheres (centre in the prim's frame, radius) that cover
+  // it. A long beam's one bounding sphere can contain the camera and so cover every tile.
+  std::vector<std::pair<Vec3d, double>> cull;
 };
 
 // A primitive placed for one frame.
@@ -159,9 +168,12 @@ struct Renderer::Impl {
   const camera::Camera camera;
   RenderOptions opt;
   int w = 0, h = 0;
-  std::vector<Vec3d> rays;          // unit rays in the mount frame, per pixel
-  std::vector<std::uint8_t> valid;  // inside the lens' image circle
-  Vec3d origin = Vec3d::Zero();     // camera centre in the mount frame
+  // Unit rays in the mount frame, per pixel, in float (half the memory traffic per frame; 1e-7
+  // rad is 1e-5 px).
+  std::vector<Eigen::Vector3f> rays;
+  std::vector<std::array<int, 2>> row_span;  // per row, the valid pixels' [first, last + 1)
+  std::vector<std::uint8_t> valid;           // inside the lens' image circle
+  Vec3d origin = Vec3d::Zero();              // camera centre in the mount frame
   std::vector<Prim> prims;
   std::vector<std::array<std::uint8_t, 100>> tag_bits;  // 10 x 10, row-major, 1 = white
   std::vector<WheelInfo> wheels;
@@ -180,6 +192,12 @@ struct Renderer::Impl {
   mutable std::vector<std::int8_t> scratch_lit;
   mutable std::vector<std::uint8_t> scratch_edge;
   std::vector<double> tile_sin;
+  // Super-tiles of kSuper x kSuper tiles, with cones and ground boxes that bound their tiles':
+  // the per-frame culling tests a super-tile first, and its tiles only if that passes.
+  int supers_x = 0, supers_y = 0;
+  std::vector<Vec3d> super_dir;
+  std::vector<double> super_half, super_cos, super_sin;
+  std::vector<Eigen::Vector4d> super_ground;
 
   Impl(const kinematics::RoverModel& r, const camera::Camera& c, const RenderOptions& o)
       : rover(r), camera(c), opt(o), w(c.width()), h(c.height()) {
@@ -203,10 +221,12 @@ struct Renderer::Impl {
     }
   }
 
+  Vec3d Ray(std::size_t i) const { return rays[i].cast<double>(); }
+
   void BuildRays() {
     const Rigid3d mount_from_cam = rover.cam_from_mount.Inverse();
     origin = mount_from_cam.t;
-    rays.assign(std::size_t(w) * h, Vec3d::Zero());
+    rays.assign(std::size_t(w) * h, Eigen::Vector3f::Zero());
     valid.assign(std::size_t(w) * h, 0);
     const double max_angle = 0.5 * opt.lens_fov_deg * kPi / 180.0;
     for (int v = 0; v < h; ++v) {
@@ -214,9 +234,19 @@ struct Renderer::Impl {
         Vec3d b;
         if (!camera.Unproject(Vec2d(u, v), &b)) continue;
         if (std::atan2(std::hypot(b[0], b[1]), b[2]) > max_angle) continue;
-        rays[std::size_t(v) * w + u] = mount_from_cam.R * b;
+        rays[std::size_t(v) * w + u] = (mount_from_cam.R * b).cast<float>();
         valid[std::size_t(v) * w + u] = 1;
       }
+    }
+    row_span.assign(std::size_t(h), {0, 0});
+    for (int v = 0; v < h; ++v) {
+      int first = w, last = -1;
+      for (int u = 0; u < w; ++u) {
+        if (!valid[std::size_t(v) * w + u]) continue;
+        first = std::min(first, u);
+        last = u;
+      }
+      if (last >= first) row_span[std::size_t(v)] = {first, last + 1};
     }
   }
 
@@ -224,8 +254,9 @@ struct Renderer::Impl {
   void BuildGroundLevels() {
     ground_level.assign(std::size_t(w) * h, 0);
     auto ground = [&](std::size_t i, Vec3d* g) {
-      if (!valid[i] || !(rays[i][2] < -1e-9)) return false;
-      *g = origin + ((opt.ground_z - origin[2]) / rays[i][2]) * rays[i];
+      const Vec3d d = Ray(i);
+      if (!valid[i] || !(d[2] < -1e-9)) return false;
+      *g = origin + ((opt.ground_z - origin[2]) / d[2]) * d;
       return true;
     };
     for (int v = 0; v + 1 < h; ++v) {
@@ -304,6 +335,28 @@ struct Renderer::Impl {
       }
     }
     tag36h11_destroy(fam);
+    for (Prim& p : prims) {
+      p.cull.clear();
+      if (p.kind != Kind::kBox) {
+        p.cull.push_back({Vec3d::Zero(), p.bound_radius});
+        continue;
+      }
+      // Roughly cubic cells, as wide as the box's second largest extent.
+      Vec3d ext = 2 * p.half;
+      Vec3d sorted = ext;
+      std::sort(sorted.data(), sorted.data() + 3);
+      const double cell = std::max(sorted[1], 1e-3);
+      int n[3];
+      for (int a = 0; a < 3; ++a) n[a] = std::clamp(int(std::ceil(ext[a] / cell - 1e-9)), 1, 64);
+      const Vec3d step(ext[0] / n[0], ext[1] / n[1], ext[2] / n[2]);
+      const double r = 0.5 * step.norm();
+      for (int i = 0; i < n[0]; ++i)
+        for (int j = 0; j < n[1]; ++j)
+          for (int k = 0; k < n[2]; ++k)
+            p.cull.push_back(
+                {-p.half + Vec3d((i + 0.5) * step[0], (j + 0.5) * step[1], (k + 0.5) * step[2]),
+                 r});
+    }
   }
 
   void BuildTiles() {
@@ -323,7 +376,7 @@ struct Renderer::Impl {
         ForTilePixels(tx, ty, [&](int u, int v) {
           const std::size_t i = std::size_t(v) * w + u;
           if (!valid[i]) return;
-          sum += rays[i];
+          sum += Ray(i);
           any = true;
         });
         if (!any) continue;
@@ -332,10 +385,11 @@ struct Renderer::Impl {
         ForTilePixels(tx, ty, [&](int u, int v) {
           const std::size_t i = std::size_t(v) * w + u;
           if (!valid[i]) return;
-          worst = std::min(worst, tile_dir[t].dot(rays[i]));
-          if (rays[i][2] < -1e-6) {  // ground hit of this ray
-            const double s = (opt.ground_z - origin[2]) / rays[i][2];
-            const Vec3d g = origin + s * rays[i];
+          const Vec3d d = Ray(i);
+          worst = std::min(worst, tile_dir[t].dot(d));
+          if (d[2] < -1e-6) {  // ground hit of this ray
+            const double s = (opt.ground_z - origin[2]) / d[2];
+            const Vec3d g = origin + s * d;
             Eigen::Vector4d& b = tile_ground[t];
             b[0] = std::min(b[0], g[0]);
             b[1] = std::min(b[1], g[1]);
@@ -349,6 +403,45 @@ struct Renderer::Impl {
         tile_sin[t] = std::sin(tile_half[t]);
       }
     }
+    supers_x = (tiles_x + kSuper - 1) / kSuper;
+    supers_y = (tiles_y + kSuper - 1) / kSuper;
+    const std::size_t ns = std::size_t(supers_x) * supers_y;
+    super_dir.assign(ns, Vec3d::UnitZ());
+    super_half.assign(ns, 0.0);
+    super_cos.assign(ns, 1.0);
+    super_sin.assign(ns, 0.0);
+    super_ground.assign(ns, Eigen::Vector4d(kInf, kInf, -kInf, -kInf));
+    for (int sy = 0; sy < supers_y; ++sy) {
+      for (int sx = 0; sx < supers_x; ++sx) {
+        const std::size_t st = std::size_t(sy) * supers_x + sx;
+        Vec3d sum = Vec3d::Zero();
+        ForSuperTiles(sx, sy, [&](std::size_t t) {
+          if (tile_half[t] > 0) sum += tile_dir[t];
+        });
+        if (sum.squaredNorm() == 0) continue;
+        super_dir[st] = sum.normalized();
+        double half = 0;
+        Eigen::Vector4d& b = super_ground[st];
+        ForSuperTiles(sx, sy, [&](std::size_t t) {
+          if (tile_half[t] == 0) return;
+          half = std::max(
+              half, std::acos(std::min(1.0, super_dir[st].dot(tile_dir[t]))) + tile_half[t] + 1e-9);
+          const Eigen::Vector4d& g = tile_ground[t];
+          b = Eigen::Vector4d(std::min(b[0], g[0]), std::min(b[1], g[1]), std::max(b[2], g[2]),
+                              std::max(b[3], g[3]));
+        });
+        super_half[st] = std::min(half, kPi);
+        super_cos[st] = std::cos(super_half[st]);
+        super_sin[st] = std::sin(super_half[st]);
+      }
+    }
+  }
+
+  template <typename F>
+  void ForSuperTiles(int sx, int sy, F&& f) const {
+    for (int ty = sy * kSuper; ty < std::min(tiles_y, (sy + 1) * kSuper); ++ty)
+      for (int tx = sx * kSuper; tx < std::min(tiles_x, (sx + 1) * kSuper); ++tx)
+        f(std::size_t(ty) * tiles_x + tx);
   }
 
   template <typename F>
@@ -359,15 +452,18 @@ struct Renderer::Impl {
 
   // --- intersection, in each primitive's own frame -----------------------------------------
 
+  template <bool shade>
   bool Intersect(const Prim& p, const Placed& pl, std::size_t index, const Vec3d& o_m,
-                 const Vec3d& d_m, double tmax, Hit* hit, bool shade) const {
-    return IntersectLocal(p, pl, index, pl.prim_from_mount * o_m, d_m, tmax, hit, shade);
+                 const Vec3d& d_m, double tmax, Hit* hit) const {
+    return IntersectLocal<shade>(p, pl, index, pl.prim_from_mount * o_m, d_m, tmax, hit);
   }
 
   // `o` is the ray origin already in the primitive's frame (the camera centre's is computed once
   // per frame), `d_m` the direction in the mount frame.
+  // `shade`: also the normal, albedo and key of the hit (only the nearest surface needs them).
+  template <bool shade>
   bool IntersectLocal(const Prim& p, const Placed& pl, std::size_t index, const Vec3d& o,
-                      const Vec3d& d_m, double tmax, Hit* hit, bool shade) const {
+                      const Vec3d& d_m, double tmax, Hit* hit) const {
     const Vec3d d = pl.prim_from_mount.R * d_m;
     switch (p.kind) {
       case Kind::kBox: {
@@ -378,7 +474,8 @@ struct Renderer::Impl {
             if (std::abs(o[a]) > p.half[a]) return false;
             continue;
           }
-          double ta = (-p.half[a] - o[a]) / d[a], tb = (p.half[a] - o[a]) / d[a];
+          const double inv = 1.0 / d[a];
+          double ta = (-p.half[a] - o[a]) * inv, tb = (p.half[a] - o[a]) * inv;
           if (ta > tb) std::swap(ta, tb);
           if (ta > t0) {
             t0 = ta;
@@ -388,7 +485,7 @@ struct Renderer::Impl {
         }
         if (!(t0 <= t1) || !(t0 > kEps) || !(t0 < tmax)) return false;
         hit->t = t0;
-        if (shade) {
+        if constexpr (shade) {
           Vec3d n = Vec3d::Zero();
           n[axis] = d[axis] > 0 ? -1 : 1;
           hit->n = pl.mount_from_prim.R * n;
@@ -406,10 +503,10 @@ struct Renderer::Impl {
         std::uint32_t feature = 0;
         if (p.kind == Kind::kDisc) {
           if (x * x + y * y > p.half[0] * p.half[0]) return false;
-          if (shade) hit->albedo = p.albedo;
+          if constexpr (shade) hit->albedo = p.albedo;
         } else {
           if (std::abs(x) >= p.half[0] || std::abs(y) >= p.half[0]) return false;
-          if (shade) {
+          if constexpr (shade) {
             const int col = int(
                 std::min<std::int64_t>(9, std::max<std::int64_t>(0, FloorInt(x / p.half[1] + 5))));
             const int row = int(
@@ -420,7 +517,7 @@ struct Renderer::Impl {
           }
         }
         hit->t = t;
-        if (shade) {
+        if constexpr (shade) {
           hit->n = pl.mount_from_prim.R.col(2);
           hit->key = (std::uint32_t(index + 1) << 8) | feature;
         }
@@ -436,8 +533,8 @@ struct Renderer::Impl {
           const double c = o[1] * o[1] + o[2] * o[2] - r * r;
           const double disc = b * b - a * c;
           if (disc >= 0) {
-            const double sq = std::sqrt(disc);
-            for (double t : {(-b - sq) / a, (-b + sq) / a}) {
+            const double sq = std::sqrt(disc), inv_a = 1.0 / a;
+            for (double t : {(-b - sq) * inv_a, (-b + sq) * inv_a}) {
               if (t > kEps && t < best && std::abs(o[0] + t * d[0]) <= hw) {
                 best = t;
                 part = 0;
@@ -447,8 +544,9 @@ struct Renderer::Impl {
           }
         }
         if (std::abs(d[0]) > 1e-15) {
+          const double inv = 1.0 / d[0];
           for (double side : {-hw, hw}) {
-            const double t = (side - o[0]) / d[0];
+            const double t = (side - o[0]) * inv;
             if (!(t > kEps) || !(t < best)) continue;
             const double y = o[1] + t * d[1], z = o[2] + t * d[2];
             if (y * y + z * z <= r * r) {
@@ -459,7 +557,7 @@ struct Renderer::Impl {
         }
         if (part < 0) return false;
         hit->t = best;
-        if (shade) ShadeWheel(p, pl, index, o + best * d, part, hit);
+        if constexpr (shade) ShadeWheel(p, pl, index, o + best * d, part, hit);
         return true;
       }
     }
@@ -470,9 +568,9 @@ struct Renderer::Impl {
                   Hit* hit) const {
     const WheelInfo& wi = wheels[std::size_t(p.wheel)];
     const double r = p.half[1];
-    const double phi = std::atan2(q[1], q[2]);  // material angle from +z towards +y
     std::uint32_t feature = 0;
     if (part == 0) {
+      const double phi = std::atan2(q[1], q[2]);  // material angle from +z towards +y
       hit->n = pl.mount_from_prim.R * Vec3d(0, q[1], q[2]).normalized();
       const double arc = phi * r;
       const double tex =
@@ -496,8 +594,10 @@ struct Renderer::Impl {
       hit->albedo = Vec3d::Constant(shade);
     } else {
       hit->n = pl.mount_from_prim.R * Vec3d(q[0] > 0 ? 1 : -1, 0, 0);
-      const double rr = std::hypot(q[1], q[2]) / r;
-      const double spoke = std::cos(5 * phi);
+      const double rho = std::sqrt(q[1] * q[1] + q[2] * q[2]), rr = rho / r;
+      // cos(5 phi) from cos(phi) = z / rho by the Chebyshev polynomial T5 (no atan2, no cos).
+      const double x = rho > 0 ? q[2] / rho : 1.0, x2 = x * x;
+      const double spoke = x * (5 + x2 * (-20 + 16 * x2));
       hit->albedo = Vec3d::Constant(rr < 0.35 ? 0.55 : 0.32 + 0.06 * spoke);
       feature = rr < 0.35 ? 4 : 0;
     }
@@ -510,6 +610,7 @@ struct Renderer::Impl {
     std::vector<Placed> placed;
     std::vector<std::vector<int>> tile_prims;   // camera-ray candidates per tile
     std::vector<std::vector<int>> tile_shadow;  // shadow casters per tile's ground footprint
+    std::vector<std::vector<int>> prim_shadow;  // shadow casters per primitive
     GroundPose ground;
     double cos_heading = 1, sin_heading = 0;
     std::vector<Vec3d> centre_from_origin;  // bounding sphere centre - camera centre
@@ -532,59 +633,126 @@ struct Renderer::Impl {
       pl.camera_in_prim = pl.prim_from_mount * origin;
       f->centre_from_origin[i] = pl.centre - origin;
     }
+    // Which primitives can cast a shadow on which: a caster's cull sphere, swept towards the sun
+    // from any point of a receiver's cull sphere.
+    const Vec3d& sun_dir = opt.sun_in_mount;
+    f->prim_shadow.assign(prims.size(), {});
+    if (opt.shadows && sun_dir[2] > 0) {
+      std::vector<std::vector<std::pair<Vec3d, double>>> spheres(prims.size());
+      for (std::size_t i = 0; i < prims.size(); ++i)
+        for (const auto& [c, r] : prims[i].cull)
+          spheres[i].push_back({f->placed[i].mount_from_prim * c, r + 1e-4});
+      for (std::size_t rec = 0; rec < prims.size(); ++rec) {
+        for (std::size_t cas = 0; cas < prims.size(); ++cas) {
+          if (cas == rec) continue;
+          bool may = false;
+          for (const auto& [cr, rr] : spheres[rec]) {
+            for (const auto& [cc, rc] : spheres[cas]) {
+              const Vec3d oc = cc - cr;
+              const double tc = oc.dot(sun_dir), reach = rc + rr;
+              if (tc >= -reach && oc.squaredNorm() - tc * tc <= reach * reach) {
+                may = true;
+                break;
+              }
+            }
+            if (may) break;
+          }
+          if (may) f->prim_shadow[rec].push_back(int(cas));
+        }
+      }
+    }
     const std::size_t nt = tile_dir.size();
     f->tile_prims.assign(nt, {});
     f->tile_shadow.assign(nt, {});
     const Vec3d& sun = opt.sun_in_mount;
     for (std::size_t i = 0; i < prims.size(); ++i) {
       const Placed& pl = f->placed[i];
-      const Vec3d rel = pl.centre - origin;
-      const double dist = rel.norm();
-      const double ang = dist > pl.radius ? std::asin(pl.radius / dist) : kPi;
-      const double cos_ang = std::cos(ang), sin_ang = std::sin(ang);
-      const Vec3d dir = rel / dist;
-      // Shadow footprint of the bounding sphere on the ground (a bounding circle).
-      const double drop = (pl.centre[2] - opt.ground_z) / std::max(sun[2], 0.05);
-      const Vec2d foot(pl.centre[0] - sun[0] * drop, pl.centre[1] - sun[1] * drop);
-      const double foot_r = pl.radius / std::max(sun[2], 0.05);
-      for (std::size_t t = 0; t < nt; ++t) {
-        if (tile_cos[t] >= 1.0 && tile_half[t] == 0.0) continue;  // no valid pixel
-        // angle(tile, dir) <= half + ang, i.e. dot >= cos(half + ang) (any overlap if >= pi)
-        const bool all = tile_half[t] + ang >= kPi;
-        if (all || tile_dir[t].dot(dir) >= tile_cos[t] * cos_ang - tile_sin[t] * sin_ang)
-          f->tile_prims[t].push_back(int(i));
-        if (opt.shadows && sun[2] > 0) {
-          const Eigen::Vector4d& b = tile_ground[t];
-          if (b[0] > b[2]) continue;
+      for (const auto& [c_in_prim, r_cull] : prims[i].cull) {
+        const Vec3d centre = pl.mount_from_prim * c_in_prim;
+        const double radius = r_cull + 1e-4;
+        const Vec3d rel = centre - origin;
+        const double dist = rel.norm();
+        const double ang = dist > radius ? std::asin(radius / dist) : kPi;
+        const double cos_ang = std::cos(ang), sin_ang = std::sin(ang);
+        const Vec3d dir = rel / dist;
+        // Shadow footprint of the sphere on the ground (a bounding circle).
+        const double drop = (centre[2] - opt.ground_z) / std::max(sun[2], 0.05);
+        const Vec2d foot(centre[0] - sun[0] * drop, centre[1] - sun[1] * drop);
+        const double foot_r = radius / std::max(sun[2], 0.05);
+        // Whether a cone (axis, half-angle) meets the sphere's: angle(axis, dir) <= half + ang,
+        // i.e. dot >= cos(half + ang) (always if half + ang >= pi).
+        auto in_cone = [&](const Vec3d& axis, double half, double c, double s_half) {
+          return half + ang >= kPi || axis.dot(dir) >= c * cos_ang - s_half * sin_ang;
+        };
+        auto in_foot = [&](const Eigen::Vector4d& b) {  // ground box meets the footprint
+          if (b[0] > b[2]) return false;
           const double dx = std::max({b[0] - foot[0], 0.0, foot[0] - b[2]});
           const double dy = std::max({b[1] - foot[1], 0.0, foot[1] - b[3]});
-          if (dx * dx + dy * dy <= foot_r * foot_r) f->tile_shadow[t].push_back(int(i));
+          return dx * dx + dy * dy <= foot_r * foot_r;
+        };
+        const bool shadows = opt.shadows && sun[2] > 0;
+        for (int sy = 0; sy < supers_y; ++sy) {
+          for (int sx = 0; sx < supers_x; ++sx) {
+            const std::size_t st = std::size_t(sy) * supers_x + sx;
+            if (super_half[st] == 0.0) continue;  // no valid pixel
+            const bool view = in_cone(super_dir[st], super_half[st], super_cos[st], super_sin[st]);
+            const bool shade = shadows && in_foot(super_ground[st]);
+            if (!view && !shade) continue;
+            ForSuperTiles(sx, sy, [&](std::size_t t) {
+              if (tile_half[t] == 0.0) return;
+              std::vector<int>& cand = f->tile_prims[t];
+              if (view && (cand.empty() || cand.back() != int(i)) &&
+                  in_cone(tile_dir[t], tile_half[t], tile_cos[t], tile_sin[t]))
+                cand.push_back(int(i));
+              std::vector<int>& casters = f->tile_shadow[t];
+              if (shade && (casters.empty() || casters.back() != int(i)) && in_foot(tile_ground[t]))
+                casters.push_back(int(i));
+            });
+          }
         }
       }
     }
   }
 
-  bool Occluded(const Frame& f, const Vec3d& p, const std::vector<int>* candidates,
-                int skip) const {
+  // Whether the segment from `p` towards the sun hits one of `casters`.
+  bool Occluded(const Frame& f, const Vec3d& p, const std::vector<int>& casters) const {
     const Vec3d& sun = opt.sun_in_mount;
-    auto test = [&](int i) {
-      if (i == skip) return false;
+    for (int i : casters) {
       const Placed& pl = f.placed[std::size_t(i)];
       const Vec3d oc = pl.centre - p;
       const double tc = oc.dot(sun);
-      if (tc < -pl.radius) return false;
-      if (oc.squaredNorm() - tc * tc > pl.radius * pl.radius) return false;
+      if (tc < -pl.radius) continue;
+      if (oc.squaredNorm() - tc * tc > pl.radius * pl.radius) continue;
       Hit hh;
-      return Intersect(prims[std::size_t(i)], pl, std::size_t(i), p, sun, kInf, &hh, false);
-    };
-    if (candidates) {
-      for (int i : *candidates)
-        if (test(i)) return true;
-      return false;
+      if (Intersect<false>(prims[std::size_t(i)], pl, std::size_t(i), p, sun, kInf, &hh))
+        return true;
     }
-    for (std::size_t i = 0; i < prims.size(); ++i)
-      if (test(int(i))) return true;
     return false;
+  }
+
+  // Radiance of the ground seen along `d` (d[2] < 0), its fine texture at mip `level`; the shadow
+  // test (against `casters`) as in Trace.
+  Vec3d GroundRadiance(const Frame& f, const Vec3d& d, int level, const std::vector<int>* casters,
+                       int* sunlit) const {
+    const double t = (opt.ground_z - origin[2]) / d[2];
+    const double px = origin[0] + t * d[0], py = origin[1] + t * d[1];
+    const double c = f.cos_heading, s = f.sin_heading;
+    const double wx = f.ground.x + c * px - s * py;
+    const double wy = f.ground.y + s * px + c * py;
+    const double fine =
+        ground_fine.Sample(wx * (1.0 / kGroundTexel), wy * (1.0 / kGroundTexel), level);
+    const double coarse = ground_coarse.Sample(wx * 20.0, wy * 20.0);  // 5 cm texels
+    const double a = 0.25 + 0.35 * fine + 0.2 * coarse;
+    const Vec3d& sun = opt.sun_in_mount;
+    double lit = std::max(0.0, sun[2]);
+    if (lit > 0 && opt.shadows) {
+      if (*sunlit < 0) {
+        *sunlit =
+            !casters->empty() && Occluded(f, Vec3d(px, py, opt.ground_z + 1e-6), *casters) ? 0 : 1;
+      }
+      lit *= *sunlit;
+    }
+    return Vec3d(a * 1.05, a, a * 0.92) * (opt.ambient + opt.sun_intensity * lit);
   }
 
   // Radiance and edge key of one ray. `*sunlit` < 0: test the shadow and store the result (1 lit,
@@ -598,13 +766,14 @@ struct Renderer::Impl {
       const double tc = oc.dot(d);
       const double r = f.placed[std::size_t(i)].radius;
       if (oc.squaredNorm() - tc * tc > r * r || tc + r < 0) continue;
-      Hit hh;
       const Placed& pl = f.placed[std::size_t(i)];
-      if (IntersectLocal(prims[std::size_t(i)], pl, std::size_t(i), pl.camera_in_prim, d, best.t,
-                         &hh, true)) {
-        best = hh;
+      if (IntersectLocal<false>(prims[std::size_t(i)], pl, std::size_t(i), pl.camera_in_prim, d,
+                                best.t, &best))
         best.prim = i;
-      }
+    }
+    if (best.prim >= 0) {  // shade the nearest surface only
+      const std::size_t i = std::size_t(best.prim);
+      IntersectLocal<true>(prims[i], f.placed[i], i, f.placed[i].camera_in_prim, d, kInf, &best);
     }
     const Vec3d& sun = opt.sun_in_mount;
     if (best.prim >= 0) {
@@ -612,32 +781,19 @@ struct Renderer::Impl {
       const Vec3d p = origin + best.t * d;
       double lit = std::max(0.0, best.n.dot(sun));
       if (lit > 0 && opt.shadows) {
-        if (*sunlit < 0) *sunlit = Occluded(f, p + 1e-6 * best.n, nullptr, best.prim) ? 0 : 1;
+        if (*sunlit < 0)
+          *sunlit = Occluded(f, p + 1e-6 * best.n, f.prim_shadow[std::size_t(best.prim)]) ? 0 : 1;
         lit *= *sunlit;
       }
       return best.albedo * (opt.ambient + opt.sun_intensity * lit);
     }
     if (d[2] < -1e-9) {
-      const double t = (opt.ground_z - origin[2]) / d[2];
-      const Vec3d p = origin + t * d;
-      const double c = f.cos_heading, s = f.sin_heading;
-      const double wx = f.ground.x + c * p[0] - s * p[1];
-      const double wy = f.ground.y + s * p[0] + c * p[1];
-      const int level = pixel >= 0 ? ground_level[std::size_t(pixel)] : 0;
-      const double fine = ground_fine.Sample(wx / kGroundTexel, wy / kGroundTexel, level);
-      const double coarse = ground_coarse.Sample(wx * 20.0, wy * 20.0);  // 5 cm texels
-      const double a = 0.25 + 0.35 * fine + 0.2 * coarse;
       *key = 0;
-      double lit = std::max(0.0, sun[2]);
-      if (lit > 0 && opt.shadows) {
-        if (*sunlit < 0)
-          *sunlit = Occluded(f, p + Vec3d(0, 0, 1e-6), &f.tile_shadow[tile], -1) ? 0 : 1;
-        lit *= *sunlit;
-      }
-      return Vec3d(a * 1.05, a, a * 0.92) * (opt.ambient + opt.sun_intensity * lit);
+      return GroundRadiance(f, d, pixel >= 0 ? ground_level[std::size_t(pixel)] : 0,
+                            &f.tile_shadow[tile], sunlit);
     }
     *key = 0;  // sky: like the ground, not an edge worth supersampling (the horizon)
-    return Vec3d::Constant(0.01);
+    return Vec3d::Constant(kSky);
   }
 
   // Ray through a sub-pixel position, interpolated between the neighbouring pixel rays.
@@ -653,8 +809,8 @@ struct Renderer::Impl {
     const std::size_t i = std::size_t(v0) * w + u0;
     if (!valid[i] || !valid[i + 1] || !valid[i + std::size_t(w)] || !valid[i + std::size_t(w) + 1])
       return false;
-    *d = ((1 - a) * (1 - b) * rays[i] + a * (1 - b) * rays[i + 1] + (1 - a) * b * rays[i + w] +
-          a * b * rays[i + w + 1])
+    *d = ((1 - a) * (1 - b) * Ray(i) + a * (1 - b) * Ray(i + 1) + (1 - a) * b * Ray(i + w) +
+          a * b * Ray(i + w + 1))
              .normalized();
     return true;
   }
@@ -669,29 +825,10 @@ struct Renderer::Impl {
     std::vector<std::int8_t>& lit = scratch_lit;
     keys.resize(std::size_t(w) * h);
     lit.resize(std::size_t(w) * h);
-    for (int ty = 0; ty < tiles_y; ++ty) {
-      for (int tx = 0; tx < tiles_x; ++tx) {
-        const std::size_t t = std::size_t(ty) * tiles_x + tx;
-        ForTilePixels(tx, ty, [&](int u, int v) {
-          const std::size_t i = std::size_t(v) * w + u;
-          if (!valid[i]) {
-            keys[i] = 0xFFFFFFFFu;
-            sink.Invalid(i);
-            return;
-          }
-          std::uint32_t key;
-          int sunlit = -1;
-          sink.Set(i, Trace(f, t, rays[i], &key, &sunlit, std::ptrdiff_t(i)));
-          keys[i] = key;
-          lit[i] = std::int8_t(sunlit);
-        });
-      }
-    }
-    const int s = std::max(1, opt.supersampling);
-    if (s == 1) return;
     // Edge pixels: where the surface (or a tag cell, a marker, a grouser) changes between
-    // neighbours. Edges that touch a tag or a colour marker get the full s x s samples (their
-    // positions are what the estimator measures); other edges 2 x 2.
+    // neighbours, found as the keys are written. Edges that touch a tag or a colour marker get the
+    // full s x s samples (their positions are what the estimator measures); other edges 2 x 2.
+    const int s = std::max(1, opt.supersampling);
     std::vector<std::uint8_t>& edge = scratch_edge;
     edge.assign(std::size_t(w) * h, 0);
     auto level = [&](std::uint32_t a, std::uint32_t b) -> std::uint8_t {
@@ -703,24 +840,50 @@ struct Renderer::Impl {
       };
       return std::uint8_t(fine(a) || fine(b) ? s : std::min(s, 2));
     };
+    auto mark = [&](std::size_t i, std::size_t j) {  // j: an already traced valid neighbour
+      if (keys[i] == keys[j]) return;
+      const std::uint8_t l = level(keys[i], keys[j]);
+      edge[i] = std::max(edge[i], l);
+      edge[j] = std::max(edge[j], l);
+    };
+    // Row by row (memory streams in order); the tile only selects the candidate lists.
     for (int v = 0; v < h; ++v) {
-      for (int u = 0; u < w; ++u) {
-        const std::size_t i = std::size_t(v) * w + u;
-        if (!valid[i]) continue;
-        if (u + 1 < w && valid[i + 1] && keys[i + 1] != keys[i]) {
-          const std::uint8_t l = level(keys[i], keys[i + 1]);
-          edge[i] = std::max(edge[i], l);
-          edge[i + 1] = std::max(edge[i + 1], l);
-        }
-        if (v + 1 < h && valid[i + w] && keys[i + w] != keys[i]) {
-          const std::uint8_t l = level(keys[i], keys[i + w]);
-          edge[i] = std::max(edge[i], l);
-          edge[i + w] = std::max(edge[i + w], l);
+      const std::size_t row = std::size_t(v / kTile) * std::size_t(tiles_x);
+      const auto [first, end] = row_span[std::size_t(v)];
+      for (int u = 0; u < first; ++u) sink.Invalid(std::size_t(v) * w + u);
+      for (int u = end; u < w; ++u) sink.Invalid(std::size_t(v) * w + u);
+      for (int tx = first / kTile; tx * kTile < end; ++tx) {
+        const std::size_t t = row + std::size_t(tx);
+        // A tile no part of the rover can appear in sees only ground and sky: no Trace.
+        const bool ground_only = f.tile_prims[t].empty();
+        for (int u = std::max(first, tx * kTile); u < std::min(end, (tx + 1) * kTile); ++u) {
+          const std::size_t i = std::size_t(v) * w + u;
+          if (!valid[i]) {
+            sink.Invalid(i);
+            continue;
+          }
+          std::uint32_t key = 0;
+          int sunlit = -1;
+          const Vec3d d = Ray(i);
+          if (ground_only) {
+            sink.Set(i, d[2] < -1e-9
+                            ? GroundRadiance(f, d, ground_level[i], &f.tile_shadow[t], &sunlit)
+                            : Vec3d::Constant(kSky));
+          } else {
+            sink.Set(i, Trace(f, t, d, &key, &sunlit, std::ptrdiff_t(i)));
+          }
+          keys[i] = key;
+          lit[i] = std::int8_t(sunlit);
+          if (s > 1) {
+            if (u > 0 && valid[i - 1]) mark(i, i - 1);
+            if (v > 0 && valid[i - std::size_t(w)]) mark(i, i - std::size_t(w));
+          }
         }
       }
     }
+    if (s == 1) return;
     for (int v = 0; v < h; ++v) {
-      for (int u = 0; u < w; ++u) {
+      for (int u = row_span[std::size_t(v)][0]; u < row_span[std::size_t(v)][1]; ++u) {
         const std::size_t i = std::size_t(v) * w + u;
         const int n_axis = edge[i];
         if (n_axis < 2) continue;
@@ -766,13 +929,17 @@ struct Renderer::Impl {
     float sigma;
     void Set(std::size_t i, const Vec3d& L) {
       const std::uint64_t r = SplitMix(fseed ^ (i * 0xD6E8FEB86659FD93ull));
+      std::uint8_t dns[3];
       for (int c = 0; c < 3; ++c) {
         const double lin = std::min(1.0, std::max(0.0, L[c] * exposure));
         float dn = impl->gamma_lut[std::size_t(lin * 4095.0 + 0.5)];
         if (sigma > 0) dn += sigma * impl->gauss[(r >> (20 * c)) & 0xFFF];
-        img->rgb[i * 3 + std::size_t(c)] =
-            std::uint8_t(std::min(255.0f, std::max(0.0f, dn + 0.5f)));
+        dns[c] = std::uint8_t(std::min(255.0f, std::max(0.0f, dn + 0.5f)));
       }
+      std::uint8_t* o = img->rgb.data() + i * 3;  // one store of the pixel: no aliasing reloads
+      o[0] = dns[0];
+      o[1] = dns[1];
+      o[2] = dns[2];
     }
     void Invalid(std::size_t i) { img->rgb[i * 3] = img->rgb[i * 3 + 1] = img->rgb[i * 3 + 2] = 0; }
   };

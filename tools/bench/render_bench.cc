@@ -17,8 +17,18 @@ const io::RoverSetup& Setup() {
   return s;
 }
 
-void RenderFrames(benchmark::State& state, const RenderOptions& o) {
-  const Renderer r(Setup().rover, Setup().camera, o);
+void RenderFrames(benchmark::State& state, const RenderOptions& o, bool ground_only = false) {
+  kinematics::RoverModel rover = Setup().rover;
+  if (ground_only) {
+    for (kinematics::Link& l : rover.links) {
+      l.boxes.clear();
+      l.tags.clear();
+      l.colour_markers.clear();
+      l.correction_markers.clear();
+      l.wheel.reset();
+    }
+  }
+  const Renderer r(rover, Setup().camera, o);
   const Trajectory traj(Setup().rover, PresetOptions("short", 1));
   int k = 0;
   Image im;
@@ -47,6 +57,9 @@ void BM_RenderNoShadowsNoSupersampling(benchmark::State& state) {
   RenderFrames(state, o);
 }
 
+// The ground alone (the rover's parts removed): the floor under every other figure.
+void BM_RenderGroundOnly(benchmark::State& state) { RenderFrames(state, RenderOptions(), true); }
+
 void BM_WritePng(benchmark::State& state) {
   const Renderer r(Setup().rover, Setup().camera, RenderOptions());
   const std::vector<double> q(10, 0.0);
@@ -58,6 +71,7 @@ void BM_WritePng(benchmark::State& state) {
 BENCHMARK(BM_RenderDefaultRealism)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RenderNoSupersampling)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RenderNoShadowsNoSupersampling)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RenderGroundOnly)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_WritePng)->Unit(benchmark::kMillisecond);
 
 }  // namespace
