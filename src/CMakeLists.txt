@@ -19,7 +19,8 @@ optikin_target_defaults(optikin_kinematics)
 # io: reading and writing the calibration files users bring (OpenCV, Kalibr, ROS, Basalt,
 # OCamCalib) and rover model files. Parsers are private dependencies.
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
-add_library(optikin_io STATIC io/camera_io.cc io/log.cc io/rover_io.cc io/text.cc io/yaml_util.cc)
+add_library(optikin_io STATIC io/camera_io.cc io/log.cc io/measurements_io.cc io/rover_io.cc io/text.cc
+                              io/yaml_util.cc)
 target_link_libraries(optikin_io PUBLIC optikin_camera optikin_kinematics
                                  PRIVATE yaml-cpp nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 optikin_target_defaults(optikin_io)
@@ -31,7 +32,16 @@ target_link_libraries(optikin_sim PUBLIC optikin_camera optikin_kinematics optik
                                   PRIVATE apriltag::apriltag apriltag::apriltag-utils Threads::Threads)
 optikin_target_defaults(optikin_sim)
 
+# measure: the image layer (AprilTags, colour and correction markers, wheel flow) as bearings
+# with covariance. OpenCV and libapriltag stay private.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc video)
+add_library(optikin_measure STATIC measure/measurer.cc)
+target_link_libraries(optikin_measure PUBLIC optikin_camera optikin_kinematics
+                                      PRIVATE apriltag::apriltag apriltag::apriltag-utils
+                                              ${OpenCV_LIBS})
+optikin_target_defaults(optikin_measure)
+
 add_library(optikin INTERFACE)
 target_link_libraries(optikin INTERFACE optikin_core optikin_camera optikin_kinematics optikin_io
-                                          optikin_sim)
+                                          optikin_sim optikin_measure)
 add_library(optikin::optikin ALIAS optikin)

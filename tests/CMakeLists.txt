@@ -38,3 +38,5 @@ optikin_add_test(optikin_kinematics_test kinematics/rover_model_test.cc)
 
 optikin_add_test(optikin_sim_test sim/renderer_test.cc sim/trajectory_test.cc sim/synth_test.cc
   LIBS apriltag::apriltag apriltag::apriltag-utils)
+
+optikin_add_test(optikin_measure_test measure/measure_test.cc)

@@ -9,5 +9,6 @@ namespace optikin::tools {
 void RegisterCameraCommands(CLI::App& app);
 void RegisterDemoCommand(CLI::App& app);
 void RegisterSynthCommand(CLI::App& app);
+void RegisterMeasureCommand(CLI::App& app);
 
 }  // namespace optikin::tools

@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   optikin::tools::RegisterCameraCommands(app);
   optikin::tools::RegisterDemoCommand(app);
   optikin::tools::RegisterSynthCommand(app);
+  optikin::tools::RegisterMeasureCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,37 @@
+// DIR/measurements.jsonl (docs/measurements.md): one JSON object per frame,
+//   {"timestamp_ns": t, "measurements": [{"type": ..., "link": ..., "id": ..., "pixel": [u, v],
+//    "bearing": [x, y, z], "cov_tangent": [4 numbers, row-major]}, ...]}
+// flow entries also carry "pixel_prev" and "bearing_prev", correction markers "wheel_angle" and
+// "wheel_angle_sigma".
+#pragma once
+
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "optikin/measure/measurement.h"
+
+namespace optikin::io {
+
+// One JSON line for a frame (no trailing newline).
+std::string MeasurementsToJsonLine(const measure::FrameMeasurements& frame);
+
+// Streams frames to `path`: written to `path.partial` and renamed into place by Close(), so an
+// interrupted run leaves a file that says it is partial, never a truncated complete-looking one.
+class MeasurementsWriter {
+ public:
+  explicit MeasurementsWriter(const std::string& path);
+  ~MeasurementsWriter();  // without Close(): the .partial file stays
+  void Append(const measure::FrameMeasurements& frame);
+  void Close();
+
+ private:
+  std::string path_;
+  std::ofstream out_;
+  bool closed_ = false;
+};
+
+// Reads a measurements.jsonl file. Throws InputError naming the file and line.
+std::vector<measure::FrameMeasurements> ReadMeasurements(const std::string& path);
+
+}  // namespace optikin::io

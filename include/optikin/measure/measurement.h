@@ -1,0 +1,50 @@
+// What the image layer saw in one frame: bearings on the unit sphere with their tangent-plane
+// covariance, each tied to the rover link and model point it belongs to (docs/measurements.md).
+// Plain data: no OpenCV.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "optikin/camera/sphere.h"
+#include "optikin/core/types.h"
+
+namespace optikin::measure {
+
+enum class MeasurementType {
+  kTagCorner,         // an AprilTag corner
+  kColourMarker,      // the centre of a mono-colour marker
+  kCorrectionMarker,  // the centre of a wheel's white correction marker
+  kFlow,              // a tread point tracked from the previous frame to this one
+};
+
+// "tag_corner", "colour_marker", "correction_marker", "flow" (the JSON spelling).
+const char* TypeName(MeasurementType type);
+
+struct Measurement {
+  MeasurementType type = MeasurementType::kTagCorner;
+  int link = -1;          // index into the rover model's links
+  std::string link_name;  //
+  std::string id;         // "<tag id>:<corner 0-3>", the marker's name, or "<wheel>:<track>"
+  Vec3d p_in_link = Vec3d::Zero();  // the model point (tag corner, marker centre; flow: unused)
+  Vec2d pixel = Vec2d::Zero();      // in this frame's image, OpenCV convention
+  camera::BearingMeasurement obs;   // bearing in the camera frame and its tangent covariance
+  // Correction markers: the wheel angle the marker's position implies, in [0, 2 pi), and its
+  // standard deviation [rad] (the estimator picks the 2 pi branch nearest its prediction).
+  double wheel_angle = 0;
+  double wheel_angle_sigma = 0;
+  // Flow: the same tread point in the previous frame.
+  Vec2d pixel_prev = Vec2d::Zero();
+  Vec3d bearing_prev = Vec3d::UnitZ();
+};
+
+struct FrameMeasurements {
+  TimestampNs timestamp_ns = 0;
+  std::vector<Measurement> measurements;
+  bool full_frame_tags = false;  // tags came from full-frame detection (start-up, recovery)
+  int tags_rejected = 0;         // detections dropped: unknown id or far from the prediction
+  int markers_dropped = 0;       // colour markers seen but dropped (half shadow, partial)
+};
+
+}  // namespace optikin::measure

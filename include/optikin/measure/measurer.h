@@ -1,0 +1,67 @@
+// The image layer: AprilTags (full frame, or tracked in small locally rectified views), colour
+// markers, wheel correction markers and wheel flow, as bearings with covariance
+// (docs/measurements.md). Images come in as plain RGB; OpenCV and libapriltag stay inside.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "optikin/camera/camera.h"
+#include "optikin/core/image.h"
+#include "optikin/kinematics/rover_model.h"
+#include "optikin/measure/measurement.h"
+
+namespace optikin::measure {
+
+struct MeasureOptions {
+  // AprilTags.
+  int full_frame_decimate = 2;       // libapriltag quad_decimate for full-frame detection
+  double tag_view_margin = 0.6;      // rectified view half-width: (1 + margin) x the tag's extent
+  double tag_gate_px = 10;           // a tracked corner this far from its prediction is rejected
+  double tag_sigma_floor_px = 0.05;  // corner noise floor, in the rectified view's pixels
+  double tag_sigma_full_frame_px = 0.4;  // corner sigma from full-frame (raw fisheye) detection
+  // Colour markers.
+  double colour_gate_px = 14;       // search window beyond the predicted marker outline
+  double colour_chroma_tol = 0.10;  // chromaticity distance accepted as the marker's colour
+  double shadow_ratio = 1.5;        // brightness ratio (p90/p10) inside a marker: half shadow
+  // Correction markers.
+  double correction_brightness = 2.0;  // marker brightness over the tread's median
+  // Wheel flow.
+  int flow_max_features = 60;  // per wheel
+  int flow_window_px = 15;
+  int flow_levels = 2;
+  double flow_fb_px = 0.5;  // forward-backward consistency
+  bool tags = true, colour = true, correction = true, flow = true;
+};
+
+class Measurer {
+ public:
+  Measurer(const kinematics::RoverModel& rover, const camera::Camera& camera,
+           const MeasureOptions& options = {});
+  ~Measurer();
+  Measurer(const Measurer&) = delete;
+  Measurer& operator=(const Measurer&) = delete;
+
+  // One frame. `predicted` (rover.num_states() values) is where the rover is expected to be:
+  // the previous estimate, or the reference readings; it gates every detector and seeds the
+  // flow. Null: full-frame tag detection only (start-up). `full_frame`: detect tags in the
+  // whole image even with a prediction (recovery). Throws InputError for an image of the wrong
+  // size; a black, saturated or empty scene gives an empty set.
+  FrameMeasurements Measure(const Image& rgb, TimestampNs timestamp_ns, const double* predicted,
+                            bool full_frame = false);
+
+  // Forget the previous frame: the next frame has no flow.
+  void Reset();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Where the tag corners and marker centres of `rover` project for a state: the model points
+// that `Measure` reports, in the same schema, with a zero covariance. Points facing away from
+// the camera or outside the image are left out; occlusion is not tested (the renderer does).
+std::vector<Measurement> ProjectModelPoints(const kinematics::RoverModel& rover,
+                                            const camera::Camera& camera, const double* state);
+
+}  // namespace optikin::measure

@@ -1,0 +1,787 @@
+#include "optikin/measure/measurer.h"
+
+#include <apriltag/apriltag.h>
+#include <apriltag/tag36h11.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <map>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "optikin/core/error.h"
+
+namespace optikin::measure {
+
+using kinematics::Rigid3d;
+
+const char* TypeName(MeasurementType type) {
+  switch (type) {
+    case MeasurementType::kTagCorner:
+      return "tag_corner";
+    case MeasurementType::kColourMarker:
+      return "colour_marker";
+    case MeasurementType::kCorrectionMarker:
+      return "correction_marker";
+    case MeasurementType::kFlow:
+      return "flow";
+  }
+  return "?";
+}
+
+namespace {
+
+// Tag corners in the tag frame, in libapriltag's order for an upright tag (bottom-left,
+// bottom-right, top-right, top-left of the printed tag; x right, y up, z towards the viewer).
+std::array<Vec3d, 4> TagCorners(double size) {
+  const double h = 0.5 * size;
+  return {Vec3d(-h, -h, 0), Vec3d(h, -h, 0), Vec3d(h, h, 0), Vec3d(-h, h, 0)};
+}
+
+// A bearing with its tangent covariance from a pixel covariance in the fisheye image.
+bool FromPixel(const camera::Camera& cam, const Vec2d& uv, double sigma_px,
+               camera::BearingMeasurement* out) {
+  return camera::PixelToBearing(cam, uv, sigma_px * sigma_px * Mat2d::Identity(), out);
+}
+
+// A small virtual pinhole camera looking along `axis` (camera frame): pixel (x, y) with centre c
+// and focal f is the ray R [(x - c) / f, (y - c) / f, 1].
+struct VirtualView {
+  Mat3d R = Mat3d::Identity();  // cam_from_view
+  double f = 1, c = 0;
+  int n = 0;  // n x n pixels
+  Vec3d Ray(double x, double y) const {
+    return (R * Vec3d((x - c) / f, (y - c) / f, 1)).normalized();
+  }
+};
+
+struct TagInfo {
+  int link = -1;
+  int id = -1;
+  double size = 0;
+  Rigid3d link_from_tag;
+};
+
+struct WheelInfo {
+  int link = -1;    // the wheel link
+  int joint = -1;   // its joint
+  int state = -1;   // its state index
+  int parent = -1;  // the knuckle link
+  kinematics::WheelCylinder cyl;
+  std::vector<kinematics::CorrectionMarker> markers;
+};
+
+// Linear intensity [0, 1] of an 8-bit gamma-encoded value (gamma 2.2).
+struct Linearizer {
+  std::array<float, 256> lut{};
+  std::array<std::uint8_t, 256> lut8{};
+  Linearizer() {
+    for (int i = 0; i < 256; ++i) {
+      lut[std::size_t(i)] = float(std::pow(i / 255.0, 2.2));
+      lut8[std::size_t(i)] = std::uint8_t(std::lround(255.0 * lut[std::size_t(i)]));
+    }
+  }
+};
+
+}  // namespace
+
+struct Measurer::Impl {
+  const kinematics::RoverModel rover;
+  const camera::Camera cam;
+  MeasureOptions opt;
+  std::vector<TagInfo> tags;
+  std::map<int, std::size_t> tag_by_id;
+  std::vector<WheelInfo> wheels;
+  apriltag_family_t* family = nullptr;
+  apriltag_detector_t* detector = nullptr;  // full frame
+  apriltag_detector_t* local = nullptr;     // rectified views
+  Linearizer lin;
+  // Previous frame, for the flow.
+  cv::Mat prev_gray;
+  std::vector<double> prev_state;
+  cv::Mat gray, gray_lin;
+
+  Impl(const kinematics::RoverModel& r, const camera::Camera& c, const MeasureOptions& o)
+      : rover(r), cam(c), opt(o) {
+    for (std::size_t l = 0; l < rover.links.size(); ++l) {
+      for (const auto& t : rover.links[l].tags) {
+        if (t.family != "tag36h11")
+          throw UnsupportedError("rover '" + rover.name + "', link '" + rover.links[l].name +
+                                 "': tag family '" + t.family + "' (supported: tag36h11)");
+        tag_by_id[t.id] = tags.size();
+        tags.push_back({int(l), t.id, t.size, t.link_from_tag});
+      }
+      if (rover.links[l].wheel) {
+        WheelInfo w;
+        w.link = int(l);
+        for (std::size_t j = 0; j < rover.joints.size(); ++j)
+          if (rover.joint_child_link[j] == int(l)) w.joint = int(j);
+        if (w.joint >= 0) {
+          w.state = rover.joint_state_index[std::size_t(w.joint)];
+          w.parent = rover.joint_parent_link[std::size_t(w.joint)];
+        }
+        w.cyl = *rover.links[l].wheel;
+        w.markers = rover.links[l].correction_markers;
+        if (w.joint >= 0 && w.state >= 0 &&
+            rover.joints[std::size_t(w.joint)].type == kinematics::JointType::kRevolute)
+          wheels.push_back(w);
+      }
+    }
+    family = tag36h11_create();
+    detector = apriltag_detector_create();
+    apriltag_detector_add_family(detector, family);
+    detector->quad_decimate = float(std::max(1, opt.full_frame_decimate));
+    detector->nthreads = 1;
+    detector->refine_edges = 1;
+    local = apriltag_detector_create();
+    apriltag_detector_add_family(local, family);
+    local->quad_decimate = 1;
+    local->nthreads = 1;
+    local->refine_edges = 1;
+  }
+  ~Impl() {
+    apriltag_detector_destroy(detector);
+    apriltag_detector_destroy(local);
+    tag36h11_destroy(family);
+  }
+
+  Rigid3d CamFromLink(const std::vector<Rigid3d>& poses, int link) const {
+    return rover.cam_from_mount * poses[std::size_t(link)];
+  }
+
+  // Native resolution at a bearing: fisheye pixels per radian (geometric mean of the axes).
+  double PixelsPerRadian(const Vec3d& b) const {
+    Mat2d M;
+    if (!camera::TangentFromPixelJacobian(cam, b, camera::TangentBasis(b), &M)) return 0;
+    const double det = std::abs(M.determinant());
+    return det > 0 ? 1.0 / std::sqrt(det) : 0;
+  }
+
+  // --- AprilTags -------------------------------------------------------------------------
+
+  // Corner noise in view pixels from the detection's contrast and size: edge noise averages
+  // down along the edge; a floor for what the fit cannot resolve.
+  double CornerSigma(double contrast, double edge_px) const {
+    const double c = std::max(contrast, 0.02);
+    const double noise = 0.01 / (c * std::sqrt(std::max(edge_px, 4.0)));  // 8-bit noise ~1.5 DN
+    return std::sqrt(opt.tag_sigma_floor_px * opt.tag_sigma_floor_px + noise * noise);
+  }
+
+  void AddCorner(const TagInfo& t, int k, const Vec3d& bearing, const Mat2d& cov,
+                 std::vector<Measurement>* out) const {
+    Measurement m;
+    m.type = MeasurementType::kTagCorner;
+    m.link = t.link;
+    m.link_name = rover.links[std::size_t(t.link)].name;
+    m.id = std::to_string(t.id) + ":" + std::to_string(k);
+    m.p_in_link = t.link_from_tag * TagCorners(t.size)[std::size_t(k)];
+    m.obs.bearing = bearing;
+    m.obs.tangent_basis = camera::TangentBasis(bearing);
+    m.obs.cov_tangent = cov;
+    cam.Project(bearing, &m.pixel);
+    out->push_back(m);
+  }
+
+  void DetectFullFrame(FrameMeasurements* fm) {
+    image_u8_t im{gray_lin.cols, gray_lin.rows, int(gray_lin.step), gray_lin.data};
+    zarray_t* found = apriltag_detector_detect(detector, &im);
+    for (int i = 0; i < zarray_size(found); ++i) {
+      apriltag_detection_t* d;
+      zarray_get(found, i, &d);
+      const auto it = tag_by_id.find(d->id);
+      if (it == tag_by_id.end() || d->hamming > 1) {
+        ++fm->tags_rejected;
+        continue;
+      }
+      const TagInfo& t = tags[it->second];
+      for (int k = 0; k < 4; ++k) {
+        const Vec2d uv(d->p[k][0] - 0.5, d->p[k][1] - 0.5);  // libapriltag: centres at +0.5
+        camera::BearingMeasurement b;
+        if (!FromPixel(cam, uv, opt.tag_sigma_full_frame_px, &b)) continue;
+        AddCorner(t, k, b.bearing, b.cov_tangent, &fm->measurements);
+      }
+    }
+    apriltag_detections_destroy(found);
+    fm->full_frame_tags = true;
+  }
+
+  // Resamples the linear-intensity image into a virtual view (bilinear).
+  cv::Mat Resample(const VirtualView& v) const {
+    cv::Mat mx(v.n, v.n, CV_32F), my(v.n, v.n, CV_32F);
+    for (int y = 0; y < v.n; ++y) {
+      for (int x = 0; x < v.n; ++x) {
+        Vec2d uv;
+        if (!cam.Project(v.Ray(x, y), &uv)) uv = Vec2d(-10, -10);
+        mx.at<float>(y, x) = float(uv[0]);
+        my.at<float>(y, x) = float(uv[1]);
+      }
+    }
+    cv::Mat out;
+    cv::remap(gray_lin, out, mx, my, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+    return out;
+  }
+
+  void TrackTags(const std::vector<Rigid3d>& poses, FrameMeasurements* fm) {
+    for (const TagInfo& t : tags) {
+      const Rigid3d cam_from_tag = CamFromLink(poses, t.link) * t.link_from_tag;
+      const Vec3d centre = cam_from_tag.t;
+      const Vec3d normal = cam_from_tag.R.col(2);
+      if (!(normal.dot(-centre) > 0)) continue;  // facing away
+      std::array<Vec3d, 4> pred;
+      bool in = true;
+      for (int k = 0; k < 4; ++k) {
+        pred[std::size_t(k)] = cam_from_tag * TagCorners(t.size)[std::size_t(k)];
+        Vec2d uv;
+        in = in && cam.Project(pred[std::size_t(k)], &uv) && cam.InImage(uv);
+      }
+      if (!in) continue;
+      // The view: centred on the tag, at the fisheye's native resolution there.
+      VirtualView v;
+      const Vec3d z = centre.normalized();
+      Vec3d x = Vec3d::UnitX() - z.x() * z;
+      if (x.norm() < 1e-6) x = Vec3d::UnitY() - z.y() * z;
+      x.normalize();
+      v.R << x, z.cross(x), z;
+      v.f = std::max(1.0, PixelsPerRadian(z));
+      double half = 0;  // half-extent of the tag's outer (white) border in the view's plane
+      for (const Vec3d& c : TagCorners(t.size * 10.0 / 8.0)) {
+        const Vec3d p = v.R.transpose() * (cam_from_tag * c);
+        if (!(p.z() > 0)) return;
+        half = std::max({half, std::abs(p.x() / p.z()), std::abs(p.y() / p.z())});
+      }
+      v.n = std::clamp(int(std::ceil(2 * (1 + opt.tag_view_margin) * half * v.f)) + 8, 24, 400);
+      v.c = 0.5 * (v.n - 1);
+      cv::Mat patch = Resample(v);
+      image_u8_t im{patch.cols, patch.rows, int(patch.step), patch.data};
+      zarray_t* found = apriltag_detector_detect(local, &im);
+      for (int i = 0; i < zarray_size(found); ++i) {
+        apriltag_detection_t* d;
+        zarray_get(found, i, &d);
+        if (d->id != t.id || d->hamming > 1) {
+          ++fm->tags_rejected;
+          continue;
+        }
+        // Corners back through the view; each must land near its prediction.
+        std::array<Vec3d, 4> rays;
+        bool agree = true;
+        for (int k = 0; k < 4; ++k) {
+          rays[std::size_t(k)] = v.Ray(d->p[k][0] - 0.5, d->p[k][1] - 0.5);
+          Vec2d a, b;
+          cam.Project(rays[std::size_t(k)], &a);
+          cam.Project(pred[std::size_t(k)], &b);
+          agree = agree && (a - b).norm() <= opt.tag_gate_px;
+        }
+        if (!agree) {
+          ++fm->tags_rejected;
+          continue;
+        }
+        // Contrast (linear) between the white border and the black square, along the edges.
+        double white = 0, black = 0;
+        int nw = 0, nb = 0;
+        matd_t* H = d->H;
+        auto sample = [&](double tx, double ty) {  // tag coordinates in [-1, 1] at the black edge
+          const double X = MATD_EL(H, 0, 0) * tx + MATD_EL(H, 0, 1) * ty + MATD_EL(H, 0, 2);
+          const double Y = MATD_EL(H, 1, 0) * tx + MATD_EL(H, 1, 1) * ty + MATD_EL(H, 1, 2);
+          const double W = MATD_EL(H, 2, 0) * tx + MATD_EL(H, 2, 1) * ty + MATD_EL(H, 2, 2);
+          const int px = int(X / W), py = int(Y / W);
+          if (px < 0 || py < 0 || px >= patch.cols || py >= patch.rows) return -1.0;
+          return double(patch.at<std::uint8_t>(py, px));
+        };
+        // Black border cells sit at +-0.875 in tag coordinates, the white border at +-1.125.
+        for (double s = -0.75; s <= 0.76; s += 0.25) {
+          for (const double side : {-1.0, 1.0}) {
+            for (const double r : {0.875, 1.125}) {
+              for (const double val : {sample(s, side * r), sample(side * r, s)}) {
+                if (val < 0) continue;
+                (r < 1 ? black : white) += val;
+                ++(r < 1 ? nb : nw);
+              }
+            }
+          }
+        }
+        const double contrast = (nw && nb) ? (white / nw - black / nb) / 255.0 : 0.0;
+        const double edge_px =
+            (Vec2d(d->p[0][0], d->p[0][1]) - Vec2d(d->p[1][0], d->p[1][1])).norm();
+        const double sigma = CornerSigma(contrast, edge_px);
+        for (int k = 0; k < 4; ++k) {
+          // View pixel -> tangent plane at the corner's bearing.
+          const Vec3d b = rays[std::size_t(k)];
+          const double e = 0.5;
+          const Vec3d bu = v.Ray(d->p[k][0] - 0.5 + e, d->p[k][1] - 0.5);
+          const Vec3d bv = v.Ray(d->p[k][0] - 0.5, d->p[k][1] - 0.5 + e);
+          const Mat32d B = camera::TangentBasis(b);
+          Mat2d M;
+          M.col(0) = B.transpose() * (bu - b) / e;
+          M.col(1) = B.transpose() * (bv - b) / e;
+          AddCorner(t, k, b, sigma * sigma * M * M.transpose(), &fm->measurements);
+        }
+        break;
+      }
+      apriltag_detections_destroy(found);
+    }
+  }
+
+  // --- colour markers --------------------------------------------------------------------
+
+  void ColourMarkers(const cv::Mat& rgb, const std::vector<Rigid3d>& poses, FrameMeasurements* fm) {
+    for (std::size_t l = 0; l < rover.links.size(); ++l) {
+      for (const auto& mk : rover.links[l].colour_markers) {
+        const Rigid3d cam_from_link = CamFromLink(poses, int(l));
+        const Vec3d c = cam_from_link * mk.p_in_link;
+        const Vec3d n = cam_from_link.R * mk.normal_in_link.normalized();
+        if (!(n.dot(-c) > 0)) continue;
+        Vec2d uv_c;
+        if (!cam.Project(c, &uv_c) || !cam.InImage(uv_c)) continue;
+        // Predicted outline: the rim projected.
+        const Vec3d e1 = n.unitOrthogonal(), e2 = n.cross(e1);
+        double umin = 1e9, umax = -1e9, vmin = 1e9, vmax = -1e9;
+        std::vector<cv::Point> outline;
+        for (int k = 0; k < 16; ++k) {
+          const double a = 2 * kPi * k / 16;
+          Vec2d uv;
+          if (!cam.Project(Vec3d(c + mk.radius * (std::cos(a) * e1 + std::sin(a) * e2)), &uv))
+            continue;
+          umin = std::min(umin, uv[0]);
+          umax = std::max(umax, uv[0]);
+          vmin = std::min(vmin, uv[1]);
+          vmax = std::max(vmax, uv[1]);
+          outline.emplace_back(int(std::lround(uv[0] * 8)), int(std::lround(uv[1] * 8)));
+        }
+        if (outline.size() < 3) continue;
+        const double pred_area = std::abs(cv::contourArea(outline)) / 64.0;
+        const double g = opt.colour_gate_px;
+        const cv::Rect box = cv::Rect(cv::Point(int(umin - g), int(vmin - g)),
+                                      cv::Point(int(umax + g) + 1, int(vmax + g) + 1)) &
+                             cv::Rect(0, 0, rgb.cols, rgb.rows);
+        if (box.area() <= 0) continue;
+        // Chromaticity of the marker colour and of each pixel (linear).
+        const double ms = mk.rgb[0] + mk.rgb[1] + mk.rgb[2];
+        const Vec3d mchroma(mk.rgb[0] / ms, mk.rgb[1] / ms, mk.rgb[2] / ms);
+        cv::Mat mask(box.size(), CV_8U, cv::Scalar(0));
+        cv::Mat lum(box.size(), CV_32F);
+        std::vector<Vec3d> linrgb(std::size_t(box.area()));
+        for (int y = 0; y < box.height; ++y) {
+          const std::uint8_t* p = rgb.ptr<std::uint8_t>(box.y + y) + 3 * box.x;
+          for (int x = 0; x < box.width; ++x) {
+            const Vec3d L(lin.lut[p[3 * x]], lin.lut[p[3 * x + 1]], lin.lut[p[3 * x + 2]]);
+            linrgb[std::size_t(y * box.width + x)] = L;
+            const double s = L.sum();
+            lum.at<float>(y, x) = float(s);
+            if (s < 0.03) continue;
+            if ((L / s - mchroma).norm() < opt.colour_chroma_tol) mask.at<std::uint8_t>(y, x) = 255;
+          }
+        }
+        cv::Mat labels, stats, cents;
+        const int nlab = cv::connectedComponentsWithStats(mask, labels, stats, cents, 8);
+        int best = -1;
+        double best_d = 1e18;
+        for (int k = 1; k < nlab; ++k) {
+          const double d = std::hypot(cents.at<double>(k, 0) + box.x - uv_c[0],
+                                      cents.at<double>(k, 1) + box.y - uv_c[1]);
+          if (stats.at<int>(k, cv::CC_STAT_AREA) >= 3 && d < best_d) {
+            best_d = d;
+            best = k;
+          }
+        }
+        if (best < 0) continue;
+        const int area = stats.at<int>(best, cv::CC_STAT_AREA);
+        cv::Mat core = (labels == best);
+        // Half shadow: the marker's own pixels split into bright and dark.
+        cv::Mat inner;
+        cv::erode(core, inner, cv::Mat(), cv::Point(-1, -1), 1);
+        std::vector<float> vals;
+        for (int y = 0; y < box.height; ++y)
+          for (int x = 0; x < box.width; ++x)
+            if (inner.at<std::uint8_t>(y, x)) vals.push_back(lum.at<float>(y, x));
+        if (vals.size() < 3) {
+          for (int y = 0; y < box.height; ++y)
+            for (int x = 0; x < box.width; ++x)
+              if (core.at<std::uint8_t>(y, x)) vals.push_back(lum.at<float>(y, x));
+        }
+        std::sort(vals.begin(), vals.end());
+        const double p10 = vals[vals.size() / 10], p90 = vals[(vals.size() * 9) / 10];
+        const bool half_shadow = p10 <= 0 || p90 / p10 > opt.shadow_ratio;
+        const bool partial = area < 0.5 * pred_area || area > 2.5 * pred_area + 6;
+        if (half_shadow || partial || best_d > g) {
+          ++fm->markers_dropped;
+          continue;
+        }
+        // Sub-pixel centroid: each pixel weighted by its marker fraction along the line from
+        // the surrounding colour to the marker's (anti-aliased rims count partly).
+        cv::Mat grown, ring;
+        cv::dilate(core, grown, cv::Mat(), cv::Point(-1, -1), 2);
+        cv::dilate(core, ring, cv::Mat(), cv::Point(-1, -1), 4);
+        ring = ring & ~grown;
+        Vec3d mcol = Vec3d::Zero(), bg = Vec3d::Zero();
+        int nm = 0, nbg = 0;
+        for (int y = 0; y < box.height; ++y)
+          for (int x = 0; x < box.width; ++x) {
+            const Vec3d& L = linrgb[std::size_t(y * box.width + x)];
+            if (inner.at<std::uint8_t>(y, x)) {
+              mcol += L;
+              ++nm;
+            }
+            if (ring.at<std::uint8_t>(y, x)) {
+              bg += L;
+              ++nbg;
+            }
+          }
+        if (nm == 0) mcol = Vec3d(mk.rgb[0], mk.rgb[1], mk.rgb[2]) * 0.5, nm = 1;
+        mcol /= nm;
+        if (nbg > 0) bg /= nbg;
+        const Vec3d span = mcol - bg;
+        double sw = 0, su = 0, sv = 0;
+        for (int y = 0; y < box.height; ++y)
+          for (int x = 0; x < box.width; ++x) {
+            if (!grown.at<std::uint8_t>(y, x)) continue;
+            const double a = std::clamp(
+                (linrgb[std::size_t(y * box.width + x)] - bg).dot(span) / span.squaredNorm(), 0.0,
+                1.0);
+            sw += a;
+            su += a * (box.x + x);
+            sv += a * (box.y + y);
+          }
+        if (sw <= 0) continue;
+        const Vec2d uv(su / sw, sv / sw);
+        Measurement m;
+        m.type = MeasurementType::kColourMarker;
+        m.link = int(l);
+        m.link_name = rover.links[l].name;
+        m.id = mk.name;
+        m.p_in_link = mk.p_in_link;
+        m.pixel = uv;
+        // Centroid noise: rim noise averaged over the area; floor for the rim's shape.
+        const double sigma = std::max(0.05, 0.6 / std::sqrt(double(area)));
+        if (!FromPixel(cam, uv, sigma, &m.obs)) continue;
+        fm->measurements.push_back(m);
+      }
+    }
+  }
+
+  // --- wheels ------------------------------------------------------------------------------
+
+  // The wheel's frame at angle zero (its joint frame) in the camera frame.
+  Rigid3d CamFromWheelZero(const std::vector<Rigid3d>& poses, const WheelInfo& w) const {
+    return CamFromLink(poses, w.parent) * rover.joints[std::size_t(w.joint)].parent_from_joint;
+  }
+
+  // Mask of the tread surface that faces the camera (eroded off its outline).
+  cv::Mat TreadMask(const std::vector<Rigid3d>& poses, const WheelInfo& w, cv::Rect* bbox) const {
+    const Rigid3d T = CamFromWheelZero(poses, w);
+    const double r = w.cyl.radius, hw = 0.5 * w.cyl.width;
+    cv::Mat mask(cam.height(), cam.width(), CV_8U, cv::Scalar(0));
+    const int na = 72;
+    for (int k = 0; k < na; ++k) {
+      const double a0 = 2 * kPi * k / na, a1 = 2 * kPi * (k + 1) / na;
+      const double am = 0.5 * (a0 + a1);
+      const Vec3d pm = T * Vec3d(0, r * std::sin(am), r * std::cos(am));
+      const Vec3d nm = T.R * Vec3d(0, std::sin(am), std::cos(am));
+      if (!(nm.dot(-pm) > 0.05 * pm.norm())) continue;
+      std::vector<cv::Point> quad;
+      for (const auto& [a, x] :
+           std::array<std::pair<double, double>, 4>{{{a0, -hw}, {a1, -hw}, {a1, hw}, {a0, hw}}}) {
+        Vec2d uv;
+        if (!cam.Project(Vec3d(T * Vec3d(x, r * std::sin(a), r * std::cos(a))), &uv)) break;
+        quad.emplace_back(int(std::lround(uv[0])), int(std::lround(uv[1])));
+      }
+      if (quad.size() == 4) cv::fillConvexPoly(mask, quad, cv::Scalar(255));
+    }
+    cv::erode(mask, mask, cv::Mat(), cv::Point(-1, -1), 2);
+    *bbox = cv::boundingRect(mask);
+    return mask;
+  }
+
+  // Ray from the camera along b onto the wheel's tread cylinder: the point in the wheel-zero
+  // frame (nearest hit), false if it misses.
+  bool OnTread(const std::vector<Rigid3d>& poses, const WheelInfo& w, const Vec3d& b,
+               Vec3d* p_zero) const {
+    const Rigid3d zero_from_cam = CamFromWheelZero(poses, w).Inverse();
+    const Vec3d o = zero_from_cam.t, d = zero_from_cam.R * b;
+    const double a = d[1] * d[1] + d[2] * d[2];
+    const double bb = o[1] * d[1] + o[2] * d[2];
+    const double c = o[1] * o[1] + o[2] * o[2] - w.cyl.radius * w.cyl.radius;
+    const double disc = bb * bb - a * c;
+    if (a < 1e-12 || disc < 0) return false;
+    const double t = (-bb - std::sqrt(disc)) / a;
+    if (!(t > 0)) return false;
+    *p_zero = o + t * d;
+    return std::abs((*p_zero)[0]) <= 0.5 * w.cyl.width + 1e-3;
+  }
+
+  void CorrectionMarkers(const cv::Mat& rgb, const std::vector<Rigid3d>& poses,
+                         FrameMeasurements* fm) {
+    for (const WheelInfo& w : wheels) {
+      if (w.markers.empty()) continue;
+      cv::Rect box;
+      const cv::Mat mask = TreadMask(poses, w, &box);
+      if (box.area() < 16) continue;
+      // Brightness relative to the bare tread at the same angle: the tread's lighting changes
+      // with its normal, grousers add a little, the white marker much more.
+      const int kBins = 48;
+      std::vector<std::vector<float>> bins(kBins);
+      cv::Mat lum(box.size(), CV_32F, cv::Scalar(0));
+      cv::Mat bin_of(box.size(), CV_32S, cv::Scalar(-1));
+      for (int y = 0; y < box.height; ++y) {
+        const std::uint8_t* p = rgb.ptr<std::uint8_t>(box.y + y) + 3 * box.x;
+        for (int x = 0; x < box.width; ++x) {
+          if (!mask.at<std::uint8_t>(box.y + y, box.x + x)) continue;
+          Vec3d b, q;
+          if (!cam.Unproject(Vec2d(box.x + x, box.y + y), &b) || !OnTread(poses, w, b, &q))
+            continue;
+          const double phi = std::atan2(q[1], q[2]);
+          const int k = std::clamp(int((phi + kPi) / (2 * kPi) * kBins), 0, kBins - 1);
+          const float L = lin.lut[p[3 * x]] + lin.lut[p[3 * x + 1]] + lin.lut[p[3 * x + 2]];
+          lum.at<float>(y, x) = L;
+          bin_of.at<int>(y, x) = k;
+          bins[std::size_t(k)].push_back(L);
+        }
+      }
+      std::vector<float> base(kBins, 0.0f);
+      for (int k = 0; k < kBins; ++k) {
+        auto& v = bins[std::size_t(k)];
+        if (v.size() < 8) continue;
+        std::nth_element(v.begin(), v.begin() + long(v.size() / 5), v.end());
+        base[std::size_t(k)] = v[v.size() / 5];  // the bare tread, below grousers and marker
+      }
+      cv::Mat bright(box.size(), CV_8U, cv::Scalar(0));
+      for (int y = 0; y < box.height; ++y)
+        for (int x = 0; x < box.width; ++x) {
+          const int k = bin_of.at<int>(y, x);
+          if (k < 0 || base[std::size_t(k)] <= 0) continue;
+          if (lum.at<float>(y, x) > float(opt.correction_brightness) * base[std::size_t(k)])
+            bright.at<std::uint8_t>(y, x) = 255;
+        }
+      cv::Mat labels, stats, cents;
+      const int nlab = cv::connectedComponentsWithStats(bright, labels, stats, cents, 8);
+      int best = -1, best_area = 0;
+      for (int k = 1; k < nlab; ++k) {
+        const int a = stats.at<int>(k, cv::CC_STAT_AREA);
+        if (a > best_area) best = k, best_area = a;
+      }
+      if (best < 0 || best_area < 12) continue;
+      const Vec2d uv(cents.at<double>(best, 0) + box.x, cents.at<double>(best, 1) + box.y);
+      Measurement m;
+      m.type = MeasurementType::kCorrectionMarker;
+      m.link = w.link;
+      m.link_name = rover.links[std::size_t(w.link)].name;
+      const kinematics::CorrectionMarker& cm = w.markers.front();
+      m.id = m.link_name + ":correction";
+      m.p_in_link = Vec3d(0, w.cyl.radius * std::sin(cm.angle), w.cyl.radius * std::cos(cm.angle));
+      m.pixel = uv;
+      const double sigma_px = std::max(0.3, 2.0 / std::sqrt(double(best_area)));
+      if (!FromPixel(cam, uv, sigma_px, &m.obs)) continue;
+      Vec3d p0;
+      if (!OnTread(poses, w, m.obs.bearing, &p0)) continue;
+      // The whole marker must be seen: a marker cut by the tread's silhouette (or something
+      // else bright) has another area than the marker drawn where it was found.
+      {
+        const Rigid3d T = CamFromWheelZero(poses, w);
+        const double phi = std::atan2(p0[1], p0[2]), dl = 0.5 * cm.length / w.cyl.radius;
+        std::vector<cv::Point2f> quad;
+        for (const auto& [da, x] :
+             std::array<std::pair<double, double>, 4>{{{-dl, -0.5 * cm.width},
+                                                       {dl, -0.5 * cm.width},
+                                                       {dl, 0.5 * cm.width},
+                                                       {-dl, 0.5 * cm.width}}}) {
+          const double r = w.cyl.radius;
+          Vec2d q;
+          if (!cam.Project(Vec3d(T * Vec3d(x, r * std::sin(phi + da), r * std::cos(phi + da))), &q))
+            break;
+          quad.emplace_back(float(q[0]), float(q[1]));
+        }
+        if (quad.size() < 4) continue;
+        const double expected = std::abs(cv::contourArea(quad));
+        if (!(best_area > 0.6 * expected && best_area < 1.5 * expected + 10)) continue;
+      }
+      // Wheel angle: the rotation about the joint axis taking the marker to where it is seen.
+      const Vec3d axis = rover.joints[std::size_t(w.joint)].axis.normalized();
+      const Vec3d a0 = m.p_in_link - axis.dot(m.p_in_link) * axis;
+      const Vec3d a1 = p0 - axis.dot(p0) * axis;
+      double theta = std::atan2(axis.dot(a0.cross(a1)), a0.dot(a1));
+      if (theta < 0) theta += 2 * kPi;
+      m.wheel_angle = theta;
+      // Angle noise: the centroid's noise as arc length on the tread.
+      const double px_per_rad = PixelsPerRadian(m.obs.bearing);
+      const double dist = (CamFromWheelZero(poses, w) * p0).norm();
+      m.wheel_angle_sigma = sigma_px / std::max(px_per_rad, 1.0) * dist / w.cyl.radius;
+      fm->measurements.push_back(m);
+    }
+  }
+
+  void Flow(const cv::Mat& cur_gray, const std::vector<Rigid3d>& poses, const double* state,
+            FrameMeasurements* fm) {
+    if (prev_gray.empty() || prev_state.size() != std::size_t(rover.num_states())) return;
+    std::vector<Rigid3d> prev_poses;
+    kinematics::ForwardKinematics(rover, prev_state.data(), &prev_poses);
+    for (const WheelInfo& w : wheels) {
+      cv::Rect box;
+      const cv::Mat mask = TreadMask(prev_poses, w, &box);
+      if (box.area() < 64) continue;
+      std::vector<cv::Point2f> p0;
+      cv::goodFeaturesToTrack(prev_gray, p0, opt.flow_max_features, 0.01, 5, mask, 5);
+      if (p0.empty()) continue;
+      // Seed: the tread point under each feature, turned by the predicted wheel rotation.
+      const double dtheta = state[w.state] - prev_state[std::size_t(w.state)];
+      const Vec3d axis = rover.joints[std::size_t(w.joint)].axis.normalized();
+      const Mat3d turn = kinematics::RotationAboutAxis(axis, dtheta);
+      const Rigid3d cam_from_zero = CamFromWheelZero(poses, w);
+      std::vector<cv::Point2f> p1(p0.size());
+      std::vector<std::uint8_t> seeded(p0.size(), 0);
+      for (std::size_t i = 0; i < p0.size(); ++i) {
+        Vec3d b, q;
+        if (!cam.Unproject(Vec2d(p0[i].x, p0[i].y), &b) || !OnTread(prev_poses, w, b, &q)) continue;
+        Vec2d uv;
+        if (!cam.Project(Vec3d(cam_from_zero * (turn * q)), &uv)) continue;
+        p1[i] = cv::Point2f(float(uv[0]), float(uv[1]));
+        seeded[i] = 1;
+      }
+      std::vector<cv::Point2f> a, b;
+      for (std::size_t i = 0; i < p0.size(); ++i)
+        if (seeded[i]) {
+          a.push_back(p0[i]);
+          b.push_back(p1[i]);
+        }
+      if (a.empty()) continue;
+      const cv::Size win(opt.flow_window_px, opt.flow_window_px);
+      const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
+      std::vector<std::uint8_t> st, st_back;
+      std::vector<float> err, err_back;
+      cv::calcOpticalFlowPyrLK(prev_gray, cur_gray, a, b, st, err, win, opt.flow_levels, term,
+                               cv::OPTFLOW_USE_INITIAL_FLOW);
+      std::vector<cv::Point2f> back = a;
+      cv::calcOpticalFlowPyrLK(cur_gray, prev_gray, b, back, st_back, err_back, win,
+                               opt.flow_levels, term, cv::OPTFLOW_USE_INITIAL_FLOW);
+      int track = 0;
+      for (std::size_t i = 0; i < a.size(); ++i) {
+        if (!st[i] || !st_back[i]) continue;
+        if (std::hypot(back[i].x - a[i].x, back[i].y - a[i].y) > opt.flow_fb_px) continue;
+        const int bx = int(std::lround(b[i].x)), by = int(std::lround(b[i].y));
+        if (bx < 0 || by < 0 || bx >= cam.width() || by >= cam.height()) continue;
+        // Covariance: image noise over the window's structure tensor.
+        const int hw = opt.flow_window_px / 2;
+        const cv::Rect rw = cv::Rect(bx - hw, by - hw, 2 * hw + 1, 2 * hw + 1) &
+                            cv::Rect(0, 0, cur_gray.cols, cur_gray.rows);
+        cv::Mat gx, gy;
+        cv::Sobel(cur_gray(rw), gx, CV_32F, 1, 0, 3, 1.0 / 8);
+        cv::Sobel(cur_gray(rw), gy, CV_32F, 0, 1, 3, 1.0 / 8);
+        const double gxx = gx.dot(gx), gyy = gy.dot(gy), gxy = gx.dot(gy);
+        Mat2d G;
+        G << gxx, gxy, gxy, gyy;
+        if (!(G.determinant() > 1e-6)) continue;
+        const double noise = std::max(1.5, 1.25 * double(err[i]));  // [DN]
+        Mat2d cov_px = noise * noise * G.inverse();
+        cov_px += 0.05 * 0.05 * Mat2d::Identity();
+        Measurement m;
+        m.type = MeasurementType::kFlow;
+        m.link = w.link;
+        m.link_name = rover.links[std::size_t(w.link)].name;
+        m.id = m.link_name + ":" + std::to_string(track++);
+        m.pixel = Vec2d(b[i].x, b[i].y);
+        m.pixel_prev = Vec2d(a[i].x, a[i].y);
+        if (!camera::PixelToBearing(cam, m.pixel, cov_px, &m.obs)) continue;
+        if (!cam.Unproject(m.pixel_prev, &m.bearing_prev)) continue;
+        fm->measurements.push_back(m);
+      }
+    }
+  }
+
+  FrameMeasurements Measure(const Image& rgb_in, TimestampNs t, const double* predicted,
+                            bool full_frame) {
+    if (rgb_in.width != cam.width() || rgb_in.height != cam.height() ||
+        rgb_in.rgb.size() != std::size_t(rgb_in.width) * rgb_in.height * 3)
+      throw InputError("", "image",
+                       "expected the camera's " + std::to_string(cam.width()) + "x" +
+                           std::to_string(cam.height()) + " px, got " +
+                           std::to_string(rgb_in.width) + "x" + std::to_string(rgb_in.height) +
+                           (rgb_in.rgb.empty() ? " (no pixel data)" : ""));
+    FrameMeasurements fm;
+    fm.timestamp_ns = t;
+    const cv::Mat rgb(rgb_in.height, rgb_in.width, CV_8UC3,
+                      const_cast<std::uint8_t*>(rgb_in.rgb.data()));
+    cv::cvtColor(rgb, gray, cv::COLOR_RGB2GRAY);
+    // Detect tags in linear intensity: anti-aliased edges in gamma-encoded values pull the
+    // fitted lines (docs/measurements.md).
+    cv::LUT(gray, cv::Mat(1, 256, CV_8U, lin.lut8.data()), gray_lin);
+    std::vector<Rigid3d> poses;
+    if (predicted) kinematics::ForwardKinematics(rover, predicted, &poses);
+    if (opt.tags) {
+      if (!predicted || full_frame) {
+        DetectFullFrame(&fm);
+      } else {
+        TrackTags(poses, &fm);
+      }
+    }
+    if (predicted) {
+      if (opt.colour) ColourMarkers(rgb, poses, &fm);
+      if (opt.correction) CorrectionMarkers(rgb, poses, &fm);
+      if (opt.flow) Flow(gray, poses, predicted, &fm);
+      prev_state.assign(predicted, predicted + rover.num_states());
+    } else {
+      prev_state.clear();
+    }
+    gray.copyTo(prev_gray);
+    return fm;
+  }
+};
+
+Measurer::Measurer(const kinematics::RoverModel& rover, const camera::Camera& camera,
+                   const MeasureOptions& options)
+    : impl_(std::make_unique<Impl>(rover, camera, options)) {}
+
+Measurer::~Measurer() = default;
+
+FrameMeasurements Measurer::Measure(const Image& rgb, TimestampNs timestamp_ns,
+                                    const double* predicted, bool full_frame) {
+  return impl_->Measure(rgb, timestamp_ns, predicted, full_frame);
+}
+
+void Measurer::Reset() {
+  impl_->prev_gray.release();
+  impl_->prev_state.clear();
+}
+
+std::vector<Measurement> ProjectModelPoints(const kinematics::RoverModel& rover,
+                                            const camera::Camera& cam, const double* state) {
+  std::vector<Rigid3d> poses;
+  kinematics::ForwardKinematics(rover, state, &poses);
+  std::vector<Measurement> out;
+  auto add = [&](MeasurementType type, std::size_t l, const std::string& id, const Vec3d& p,
+                 const Vec3d& normal) {
+    const Rigid3d cam_from_link = rover.cam_from_mount * poses[l];
+    const Vec3d c = cam_from_link * p;
+    if (!((cam_from_link.R * normal).dot(-c) > 0)) return;
+    Measurement m;
+    m.type = type;
+    m.link = int(l);
+    m.link_name = rover.links[l].name;
+    m.id = id;
+    m.p_in_link = p;
+    if (!cam.Project(c, &m.pixel) || !cam.InImage(m.pixel)) return;
+    m.obs.bearing = c.normalized();
+    m.obs.tangent_basis = camera::TangentBasis(m.obs.bearing);
+    m.obs.cov_tangent = Mat2d::Zero();
+    out.push_back(m);
+  };
+  for (std::size_t l = 0; l < rover.links.size(); ++l) {
+    for (const auto& t : rover.links[l].tags) {
+      const auto corners = TagCorners(t.size);
+      for (int k = 0; k < 4; ++k)
+        add(MeasurementType::kTagCorner, l, std::to_string(t.id) + ":" + std::to_string(k),
+            t.link_from_tag * corners[std::size_t(k)], t.link_from_tag.R.col(2));
+    }
+    for (const auto& m : rover.links[l].colour_markers)
+      add(MeasurementType::kColourMarker, l, m.name, m.p_in_link, m.normal_in_link);
+    if (rover.links[l].wheel) {
+      const double r = rover.links[l].wheel->radius;
+      for (const auto& cm : rover.links[l].correction_markers) {
+        const Vec3d p(0, r * std::sin(cm.angle), r * std::cos(cm.angle));
+        add(MeasurementType::kCorrectionMarker, l, rover.links[l].name + ":correction", p,
+            p.normalized());
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace optikin::measure

@@ -1,0 +1,152 @@
+// `optikin measure LOG --out DIR`: what the detectors saw, frame by frame
+// (docs/measurements.md).
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "commands.h"
+#include "optikin/core/error.h"
+#include "optikin/io/log.h"
+#include "optikin/io/measurements_io.h"
+#include "optikin/io/rover_io.h"
+#include "optikin/measure/measurer.h"
+
+namespace optikin::tools {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct MeasureArgs {
+  std::string log, out, rover, predict = "reference";
+  bool overlay = false;
+};
+
+// Joint values at time t, each linearly interpolated between its nearest readings (empty cells
+// skipped); a joint with no reading gets 0.
+std::vector<double> Interpolate(const io::JointTable& table, const std::vector<std::string>& names,
+                                TimestampNs t) {
+  std::vector<double> q(names.size(), 0.0);
+  for (std::size_t j = 0; j < names.size(); ++j) {
+    const auto it = std::find(table.joints.begin(), table.joints.end(), names[j]);
+    if (it == table.joints.end()) continue;
+    const std::size_t c = std::size_t(it - table.joints.begin());
+    long before = -1, after = -1;
+    for (std::size_t i = 0; i < table.timestamps_ns.size(); ++i) {
+      if (std::isnan(table.rows[i][c])) continue;
+      if (table.timestamps_ns[i] <= t) before = long(i);
+      if (table.timestamps_ns[i] >= t) {
+        after = long(i);
+        break;
+      }
+    }
+    if (before < 0 && after < 0) continue;
+    if (before < 0) before = after;
+    if (after < 0) after = before;
+    const double t0 = double(table.timestamps_ns[std::size_t(before)]);
+    const double t1 = double(table.timestamps_ns[std::size_t(after)]);
+    const double v0 = table.rows[std::size_t(before)][c], v1 = table.rows[std::size_t(after)][c];
+    q[j] = t1 > t0 ? v0 + (v1 - v0) * (double(t) - t0) / (t1 - t0) : v0;
+  }
+  return q;
+}
+
+void DrawCross(Image* im, const Vec2d& uv, const std::array<std::uint8_t, 3>& rgb, int r) {
+  const int u = int(std::lround(uv[0])), v = int(std::lround(uv[1]));
+  for (int d = -r; d <= r; ++d) {
+    for (const auto& [x, y] : {std::pair<int, int>{u + d, v}, {u, v + d}}) {
+      if (x < 0 || y < 0 || x >= im->width || y >= im->height) continue;
+      std::uint8_t* p = im->at(x, y);
+      p[0] = rgb[0];
+      p[1] = rgb[1];
+      p[2] = rgb[2];
+    }
+  }
+}
+
+void Run(const MeasureArgs& a) {
+  const io::Log log = io::ReadLog(a.log);
+  const std::string rover_file = !a.rover.empty() ? a.rover : log.rover_file;
+  if (rover_file.empty())
+    throw UsageError(a.log + " has no rover.yaml: give the rover with --rover");
+  const io::RoverSetup setup = io::ReadRoverSetup(rover_file);
+  const io::JointTable* table = nullptr;
+  if (a.predict == "reference") {
+    if (!log.reference) throw UsageError(a.log + ": no reference/data.csv to predict from");
+    table = &*log.reference;
+  } else if (a.predict == "truth") {
+    if (!log.truth) throw UsageError(a.log + ": no truth/data.csv to predict from");
+    table = &*log.truth;
+  }
+  fs::create_directories(a.out);
+  if (a.overlay) fs::create_directories(a.out + "/overlay");
+  measure::Measurer measurer(setup.rover, setup.camera);
+  io::MeasurementsWriter writer(a.out + "/measurements.jsonl");
+  const bool tty = isatty(STDERR_FILENO);
+  std::size_t counts[4] = {0, 0, 0, 0};
+  int skipped = 0;
+  for (std::size_t i = 0; i < log.frames.size(); ++i) {
+    const TimestampNs t = log.frames[i].timestamp_ns;
+    Image im;
+    try {
+      im = io::ReadImage(log.ImagePath(i));
+    } catch (const Error& e) {
+      std::fprintf(stderr, "%sskipped frame %lld: %s\n", tty ? "\n" : "", (long long)t, e.what());
+      ++skipped;
+      measurer.Reset();
+      continue;
+    }
+    std::vector<double> q;
+    if (table) q = Interpolate(*table, setup.rover.state_names, t);
+    measure::FrameMeasurements fm;
+    try {
+      fm = measurer.Measure(im, t, table ? q.data() : nullptr);
+    } catch (const InputError& e) {
+      std::fprintf(stderr, "%sskipped frame %lld: %s\n", tty ? "\n" : "", (long long)t, e.what());
+      ++skipped;
+      measurer.Reset();
+      continue;
+    }
+    for (const auto& m : fm.measurements) ++counts[int(m.type)];
+    writer.Append(fm);
+    if (a.overlay) {
+      for (const auto& m : fm.measurements) {
+        static const std::array<std::uint8_t, 3> colours[4] = {
+            {{255, 0, 255}}, {{0, 255, 255}}, {{255, 255, 0}}, {{0, 255, 0}}};
+        DrawCross(&im, m.pixel, colours[int(m.type)],
+                  m.type == measure::MeasurementType::kFlow ? 2 : 5);
+      }
+      io::WriteImage(
+          a.out + "/overlay/" + fs::path(log.frames[i].filename).stem().string() + ".png", im);
+    }
+    if (tty || i + 1 == log.frames.size() || i % 50 == 0) {
+      std::fprintf(stderr, "%smeasure %zu/%zu frames", tty ? "\r" : "", i + 1, log.frames.size());
+      if (!tty || i + 1 == log.frames.size()) std::fprintf(stderr, "\n");
+    }
+  }
+  writer.Close();
+  std::printf(
+      "%zu frames (%d skipped): %zu tag corners, %zu colour markers, %zu correction markers, %zu "
+      "flow tracks\nwrote %s/measurements.jsonl\n",
+      log.frames.size(), skipped, counts[0], counts[1], counts[2], counts[3], a.out.c_str());
+}
+
+}  // namespace
+
+void RegisterMeasureCommand(CLI::App& app) {
+  auto a = std::make_shared<MeasureArgs>();
+  CLI::App* c = app.add_subcommand("measure", "What the detectors see in a log, frame by frame");
+  c->add_option("log", a->log, "Log folder")->required();
+  c->add_option("--out", a->out, "Output folder (measurements.jsonl, overlay/)")->required();
+  c->add_option("--rover", a->rover, "Rover file (default: the log's rover.yaml)");
+  c->add_option("--predict", a->predict,
+                "What gates the detectors: reference (the log's sensors), truth, or none "
+                "(full-frame tags only)")
+      ->check(CLI::IsMember({"reference", "truth", "none"}));
+  c->add_flag("--overlay", a->overlay, "Also write each frame with its measurements drawn");
+  c->callback([a] { Run(*a); });
+}
+
+}  // namespace optikin::tools
