@@ -97,9 +97,7 @@ struct Measurer::Impl {
   apriltag_detector_t* detector = nullptr;  // full frame
   apriltag_detector_t* local = nullptr;     // rectified views
   Linearizer lin;
-  // Previous frame, for the flow.
-  cv::Mat prev_gray;
-  std::vector<double> prev_state;
+  std::vector<double> prev_state;  // the previous frame's prediction, for the flow
   cv::Mat gray, gray_lin;
 
   Impl(const kinematics::RoverModel& r, const camera::Camera& c, const MeasureOptions& o)
@@ -473,7 +471,8 @@ struct Measurer::Impl {
     cv::Mat mask(cam.height(), cam.width(), CV_8U, cv::Scalar(0));
     const int na = 72;
     for (int k = 0; k < na; ++k) {
-      const double a0 = 2 * kPi * k / na, a1 = 2 * kPi * (k + 1) / na;
+      // Neighbouring quads overlap by a quarter step: no hairline gaps for the erosion to open.
+      const double a0 = 2 * kPi * (k - 0.25) / na, a1 = 2 * kPi * (k + 1.25) / na;
       const double am = 0.5 * (a0 + a1);
       const Vec3d pm = T * Vec3d(0, r * std::sin(am), r * std::cos(am));
       const Vec3d nm = T.R * Vec3d(0, std::sin(am), std::cos(am));
@@ -483,9 +482,9 @@ struct Measurer::Impl {
            std::array<std::pair<double, double>, 4>{{{a0, -hw}, {a1, -hw}, {a1, hw}, {a0, hw}}}) {
         Vec2d uv;
         if (!cam.Project(Vec3d(T * Vec3d(x, r * std::sin(a), r * std::cos(a))), &uv)) break;
-        quad.emplace_back(int(std::lround(uv[0])), int(std::lround(uv[1])));
+        quad.emplace_back(int(std::lround(uv[0] * 16)), int(std::lround(uv[1] * 16)));
       }
-      if (quad.size() == 4) cv::fillConvexPoly(mask, quad, cv::Scalar(255));
+      if (quad.size() == 4) cv::fillConvexPoly(mask, quad, cv::Scalar(255), cv::LINE_8, 4);
     }
     cv::erode(mask, mask, cv::Mat(), cv::Point(-1, -1), 2);
     *bbox = cv::boundingRect(mask);
@@ -537,12 +536,20 @@ struct Measurer::Impl {
           bins[std::size_t(k)].push_back(L);
         }
       }
+      // The bare tread's level at each angle: the 20th percentile over +-3 bins (the marker
+      // fills most of the 1-2 bins it lies in, at most a third of the 7).
       std::vector<float> base(kBins, 0.0f);
+      std::vector<float> v;
       for (int k = 0; k < kBins; ++k) {
-        auto& v = bins[std::size_t(k)];
-        if (v.size() < 8) continue;
+        if (bins[std::size_t(k)].empty()) continue;
+        v.clear();
+        for (int d = -3; d <= 3; ++d) {
+          const auto& b = bins[std::size_t((k + d + kBins) % kBins)];
+          v.insert(v.end(), b.begin(), b.end());
+        }
+        if (v.size() < 16) continue;
         std::nth_element(v.begin(), v.begin() + long(v.size() / 5), v.end());
-        base[std::size_t(k)] = v[v.size() / 5];  // the bare tread, below grousers and marker
+        base[std::size_t(k)] = v[v.size() / 5];
       }
       cv::Mat bright(box.size(), CV_8U, cv::Scalar(0));
       for (int y = 0; y < box.height; ++y)
@@ -552,138 +559,283 @@ struct Measurer::Impl {
           if (lum.at<float>(y, x) > float(opt.correction_brightness) * base[std::size_t(k)])
             bright.at<std::uint8_t>(y, x) = 255;
         }
+      // Close small gaps (a lighting terminator or a grouser edge across the marker).
+      cv::morphologyEx(bright, bright, cv::MORPH_CLOSE,
+                       cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
+      bright &= mask(box);
       cv::Mat labels, stats, cents;
       const int nlab = cv::connectedComponentsWithStats(bright, labels, stats, cents, 8);
-      int best = -1, best_area = 0;
-      for (int k = 1; k < nlab; ++k) {
-        const int a = stats.at<int>(k, cv::CC_STAT_AREA);
-        if (a > best_area) best = k, best_area = a;
-      }
-      if (best < 0 || best_area < 12) continue;
-      const Vec2d uv(cents.at<double>(best, 0) + box.x, cents.at<double>(best, 1) + box.y);
-      Measurement m;
-      m.type = MeasurementType::kCorrectionMarker;
-      m.link = w.link;
-      m.link_name = rover.links[std::size_t(w.link)].name;
-      const kinematics::CorrectionMarker& cm = w.markers.front();
-      m.id = m.link_name + ":correction";
-      m.p_in_link = Vec3d(0, w.cyl.radius * std::sin(cm.angle), w.cyl.radius * std::cos(cm.angle));
-      m.pixel = uv;
-      const double sigma_px = std::max(0.3, 2.0 / std::sqrt(double(best_area)));
-      if (!FromPixel(cam, uv, sigma_px, &m.obs)) continue;
-      Vec3d p0;
-      if (!OnTread(poses, w, m.obs.bearing, &p0)) continue;
-      // The whole marker must be seen: a marker cut by the tread's silhouette (or something
-      // else bright) has another area than the marker drawn where it was found.
-      {
-        const Rigid3d T = CamFromWheelZero(poses, w);
-        const double phi = std::atan2(p0[1], p0[2]), dl = 0.5 * cm.length / w.cyl.radius;
-        std::vector<cv::Point2f> quad;
-        for (const auto& [da, x] :
-             std::array<std::pair<double, double>, 4>{{{-dl, -0.5 * cm.width},
-                                                       {dl, -0.5 * cm.width},
-                                                       {dl, 0.5 * cm.width},
-                                                       {-dl, 0.5 * cm.width}}}) {
-          const double r = w.cyl.radius;
-          Vec2d q;
-          if (!cam.Project(Vec3d(T * Vec3d(x, r * std::sin(phi + da), r * std::cos(phi + da))), &q))
-            break;
-          quad.emplace_back(float(q[0]), float(q[1]));
+      // Candidates, largest first; the first that is a whole marker facing the camera wins.
+      std::vector<int> order;
+      for (int k = 1; k < nlab; ++k)
+        if (stats.at<int>(k, cv::CC_STAT_AREA) >= 12) order.push_back(k);
+      std::sort(order.begin(), order.end(), [&](int x, int y) {
+        return stats.at<int>(x, cv::CC_STAT_AREA) > stats.at<int>(y, cv::CC_STAT_AREA);
+      });
+      for (int k : order) {
+        Measurement m;
+        if (CorrectionCandidate(
+                poses, w, stats.at<int>(k, cv::CC_STAT_AREA),
+                Vec2d(cents.at<double>(k, 0) + box.x, cents.at<double>(k, 1) + box.y), &m)) {
+          fm->measurements.push_back(m);
+          break;
         }
-        if (quad.size() < 4) continue;
-        const double expected = std::abs(cv::contourArea(quad));
-        if (!(best_area > 0.6 * expected && best_area < 1.5 * expected + 10)) continue;
       }
-      // Wheel angle: the rotation about the joint axis taking the marker to where it is seen.
-      const Vec3d axis = rover.joints[std::size_t(w.joint)].axis.normalized();
-      const Vec3d a0 = m.p_in_link - axis.dot(m.p_in_link) * axis;
-      const Vec3d a1 = p0 - axis.dot(p0) * axis;
-      double theta = std::atan2(axis.dot(a0.cross(a1)), a0.dot(a1));
-      if (theta < 0) theta += 2 * kPi;
-      m.wheel_angle = theta;
-      // Angle noise: the centroid's noise as arc length on the tread.
-      const double px_per_rad = PixelsPerRadian(m.obs.bearing);
-      const double dist = (CamFromWheelZero(poses, w) * p0).norm();
-      m.wheel_angle_sigma = sigma_px / std::max(px_per_rad, 1.0) * dist / w.cyl.radius;
-      fm->measurements.push_back(m);
     }
+  }
+
+  // A bright blob of `area` px centred at `uv` on the tread, as a correction marker: the whole
+  // marker must be seen (a marker cut by the tread's silhouette, or something else bright, has
+  // another area than the marker drawn where it was found) and face the camera.
+  bool CorrectionCandidate(const std::vector<Rigid3d>& poses, const WheelInfo& w, int area,
+                           const Vec2d& uv, Measurement* out) const {
+    Measurement& m = *out;
+    m.type = MeasurementType::kCorrectionMarker;
+    m.link = w.link;
+    m.link_name = rover.links[std::size_t(w.link)].name;
+    const kinematics::CorrectionMarker& cm = w.markers.front();
+    m.id = m.link_name + ":correction";
+    const double r = w.cyl.radius;
+    m.p_in_link = Vec3d(0, r * std::sin(cm.angle), r * std::cos(cm.angle));
+    m.pixel = uv;
+    const double sigma_px = std::max(0.3, 2.0 / std::sqrt(double(area)));
+    if (!FromPixel(cam, uv, sigma_px, &m.obs)) return false;
+    Vec3d p0;
+    if (!OnTread(poses, w, m.obs.bearing, &p0)) return false;
+    const Rigid3d T = CamFromWheelZero(poses, w);
+    const double phi = std::atan2(p0[1], p0[2]), dl = 0.5 * cm.length / r;
+    const Vec3d normal = T.R * Vec3d(0, std::sin(phi), std::cos(phi));
+    const Vec3d at = T * p0;
+    if (normal.dot(-at) < kCorrectionMarkerMinCos * at.norm()) return false;
+    std::vector<cv::Point2f> quad;
+    for (const auto& [da, x] : std::array<std::pair<double, double>, 4>{{{-dl, -0.5 * cm.width},
+                                                                         {dl, -0.5 * cm.width},
+                                                                         {dl, 0.5 * cm.width},
+                                                                         {-dl, 0.5 * cm.width}}}) {
+      Vec2d q;
+      if (!cam.Project(Vec3d(T * Vec3d(x, r * std::sin(phi + da), r * std::cos(phi + da))), &q))
+        return false;
+      quad.emplace_back(float(q[0]), float(q[1]));
+    }
+    const double expected = std::abs(cv::contourArea(quad));
+    if (!(area > 0.8 * expected && area < 1.25 * expected + 10)) return false;
+    // Wheel angle: the rotation about the joint axis taking the marker to where it is seen.
+    const Vec3d axis = rover.joints[std::size_t(w.joint)].axis.normalized();
+    const Vec3d a0 = m.p_in_link - axis.dot(m.p_in_link) * axis;
+    const Vec3d a1 = p0 - axis.dot(p0) * axis;
+    double theta = std::atan2(axis.dot(a0.cross(a1)), a0.dot(a1));
+    if (theta < 0) theta += 2 * kPi;
+    m.wheel_angle = theta;
+    // Angle noise: the centroid's noise as arc length on the tread.
+    m.wheel_angle_sigma = sigma_px / std::max(PixelsPerRadian(m.obs.bearing), 1.0) * at.norm() / r;
+    return true;
+  }
+
+  // --- wheel flow on the unrolled tread ---------------------------------------------------
+
+  // A wheel's tread as seen in one frame, unrolled: row i is the angle phi0 + i dphi in the
+  // wheel's zero frame, column j the position x0 + j dx across the tread. A wheel rotation is a
+  // pure shift along the rows, so translational Lucas-Kanade is exact here (it is not in the
+  // image, where the curved tread foreshortens and rotates a window as it turns).
+  struct Unrolled {
+    cv::Mat img, seen;
+    double phi0 = 0;
+    bool valid = false;
+  };
+  std::vector<Unrolled> prev_unrolled;                 // per wheel, from the previous frame
+  std::vector<std::pair<double, double>> unroll_step;  // per wheel: dphi [rad], dx [m]
+
+  // The grid steps, fixed per wheel (from the nominal pose) so that frames share one scale:
+  // about one image pixel per cell.
+  void InitUnrollSteps() {
+    const std::vector<double> zero(std::size_t(rover.num_states()), 0.0);
+    std::vector<Rigid3d> poses;
+    kinematics::ForwardKinematics(rover, zero.data(), &poses);
+    for (const WheelInfo& w : wheels) {
+      const Vec3d c = CamFromWheelZero(poses, w).t;
+      const double px_per_m = std::max(PixelsPerRadian(c.normalized()), 1.0) / c.norm();
+      unroll_step.push_back({1.0 / (px_per_m * w.cyl.radius), 1.0 / px_per_m});
+    }
+  }
+
+  Vec3d TreadPoint(const WheelInfo& w, double phi, double x) const {
+    return Vec3d(x, w.cyl.radius * std::sin(phi), w.cyl.radius * std::cos(phi));
+  }
+
+  // Cosine between the tread normal at (phi) and the line of sight, in the camera frame.
+  double Facing(const Rigid3d& cam_from_zero, const WheelInfo& w, double phi, double x) const {
+    const Vec3d p = cam_from_zero * TreadPoint(w, phi, x);
+    const Vec3d n = cam_from_zero.R * Vec3d(0, std::sin(phi), std::cos(phi));
+    return n.dot(-p) / p.norm();
+  }
+
+  Unrolled Unroll(const cv::Mat& gray_img, const Rigid3d& cam_from_zero, std::size_t wi) const {
+    const WheelInfo& w = wheels[wi];
+    const auto [dphi, dx] = unroll_step[wi];
+    Unrolled u;
+    // The arc that faces the camera (under 180 degrees, one piece).
+    const int ns = 360;
+    std::vector<char> facing(ns);
+    for (int k = 0; k < ns; ++k)
+      facing[std::size_t(k)] = Facing(cam_from_zero, w, 2 * kPi * k / ns, 0) > 0.15;
+    int start = -1, count = 0;
+    for (int k = 0; k < ns; ++k) {
+      count += facing[std::size_t(k)];
+      if (facing[std::size_t(k)] && !facing[std::size_t((k + ns - 1) % ns)]) start = k;
+    }
+    if (start < 0 || count < 4) return u;
+    const double arc_start = 2 * kPi * start / ns;
+    u.phi0 = std::floor(arc_start / dphi) * dphi;  // on the wheel's fixed grid
+    // Every frame's grid has the same size (Lucas-Kanade needs it): half a turn, which holds
+    // any arc that faces the camera.
+    const int rows = int(std::ceil(kPi / dphi)) + 2;
+    const int cols = std::max(1, int(std::floor(w.cyl.width / dx)));
+    const double x0 = -0.5 * (cols - 1) * dx;
+    cv::Mat mx(rows, cols, CV_32F), my(rows, cols, CV_32F);
+    u.seen = cv::Mat(rows, cols, CV_8U, cv::Scalar(0));
+    for (int i = 0; i < rows; ++i) {
+      const double phi = u.phi0 + i * dphi;
+      for (int j = 0; j < cols; ++j) {
+        Vec2d uv(-10, -10);
+        const double x = x0 + j * dx;
+        if (Facing(cam_from_zero, w, phi, x) > 0.15 &&
+            cam.Project(Vec3d(cam_from_zero * TreadPoint(w, phi, x)), &uv) && cam.InImage(uv))
+          u.seen.at<std::uint8_t>(i, j) = 255;
+        mx.at<float>(i, j) = float(uv[0]);
+        my.at<float>(i, j) = float(uv[1]);
+      }
+    }
+    cv::Mat raw;
+    cv::remap(gray_img, raw, mx, my, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+    // Lighting depends on the row (the tread's normal) and turns with the wheel: divide it out,
+    // in linear intensity, by each row's median smoothed over about a grouser spacing, so a
+    // material point keeps its brightness as it moves along the rows.
+    std::vector<double> level(std::size_t(rows), 0.0);
+    std::vector<float> vals;
+    for (int i = 0; i < rows; ++i) {
+      vals.clear();
+      for (int j = 0; j < cols; ++j)
+        if (u.seen.at<std::uint8_t>(i, j)) vals.push_back(lin.lut[raw.at<std::uint8_t>(i, j)]);
+      if (vals.empty()) continue;
+      std::nth_element(vals.begin(), vals.begin() + long(vals.size() / 2), vals.end());
+      level[std::size_t(i)] = vals[vals.size() / 2];
+    }
+    const int half = std::max(1, int(0.2 / dphi));  // +-0.2 rad
+    u.img = cv::Mat(rows, cols, CV_8U, cv::Scalar(0));
+    for (int i = 0; i < rows; ++i) {
+      double sum = 0;
+      int n = 0;
+      for (int k = std::max(0, i - half); k <= std::min(rows - 1, i + half); ++k)
+        if (level[std::size_t(k)] > 0) sum += level[std::size_t(k)], ++n;
+      if (n == 0 || sum <= 0) continue;
+      const double gain = 80.0 * n / sum;
+      for (int j = 0; j < cols; ++j) {
+        if (!u.seen.at<std::uint8_t>(i, j)) continue;
+        u.img.at<std::uint8_t>(i, j) =
+            cv::saturate_cast<std::uint8_t>(gain * lin.lut[raw.at<std::uint8_t>(i, j)]);
+      }
+    }
+    u.valid = true;
+    return u;
+  }
+
+  // Rows/columns of the unrolled grid <-> tread coordinates.
+  double Phi(const Unrolled& u, double row, std::size_t wi) const {
+    return u.phi0 + row * unroll_step[wi].first;
+  }
+  double X(const Unrolled& u, double col, std::size_t wi) const {
+    return (col - 0.5 * (u.img.cols - 1)) * unroll_step[wi].second;
   }
 
   void Flow(const cv::Mat& cur_gray, const std::vector<Rigid3d>& poses, const double* state,
             FrameMeasurements* fm) {
-    if (prev_gray.empty() || prev_state.size() != std::size_t(rover.num_states())) return;
+    if (unroll_step.empty()) InitUnrollSteps();
+    const bool have_prev =
+        !prev_unrolled.empty() && prev_state.size() == std::size_t(rover.num_states());
     std::vector<Rigid3d> prev_poses;
-    kinematics::ForwardKinematics(rover, prev_state.data(), &prev_poses);
-    for (const WheelInfo& w : wheels) {
-      cv::Rect box;
-      const cv::Mat mask = TreadMask(prev_poses, w, &box);
-      if (box.area() < 64) continue;
-      std::vector<cv::Point2f> p0;
-      cv::goodFeaturesToTrack(prev_gray, p0, opt.flow_max_features, 0.01, 5, mask, 5);
-      if (p0.empty()) continue;
-      // Seed: the tread point under each feature, turned by the predicted wheel rotation.
-      const double dtheta = state[w.state] - prev_state[std::size_t(w.state)];
-      const Vec3d axis = rover.joints[std::size_t(w.joint)].axis.normalized();
-      const Mat3d turn = kinematics::RotationAboutAxis(axis, dtheta);
+    if (have_prev) kinematics::ForwardKinematics(rover, prev_state.data(), &prev_poses);
+    std::vector<Unrolled> cur_unrolled(wheels.size());
+    for (std::size_t wi = 0; wi < wheels.size(); ++wi) {
+      const WheelInfo& w = wheels[wi];
       const Rigid3d cam_from_zero = CamFromWheelZero(poses, w);
-      std::vector<cv::Point2f> p1(p0.size());
-      std::vector<std::uint8_t> seeded(p0.size(), 0);
-      for (std::size_t i = 0; i < p0.size(); ++i) {
-        Vec3d b, q;
-        if (!cam.Unproject(Vec2d(p0[i].x, p0[i].y), &b) || !OnTread(prev_poses, w, b, &q)) continue;
-        Vec2d uv;
-        if (!cam.Project(Vec3d(cam_from_zero * (turn * q)), &uv)) continue;
-        p1[i] = cv::Point2f(float(uv[0]), float(uv[1]));
-        seeded[i] = 1;
-      }
-      std::vector<cv::Point2f> a, b;
-      for (std::size_t i = 0; i < p0.size(); ++i)
-        if (seeded[i]) {
-          a.push_back(p0[i]);
-          b.push_back(p1[i]);
-        }
+      cur_unrolled[wi] = Unroll(cur_gray, cam_from_zero, wi);
+      const Unrolled& cur = cur_unrolled[wi];
+      if (!have_prev || !cur.valid || !prev_unrolled[wi].valid) continue;
+      const Unrolled& prev = prev_unrolled[wi];
+      const Rigid3d prev_cam_from_zero = CamFromWheelZero(prev_poses, w);
+      // A material point moves along phi by the rotation (its sign from the joint axis).
+      const Vec3d axis = rover.joints[std::size_t(w.joint)].axis.normalized();
+      const double dtheta = state[w.state] - prev_state[std::size_t(w.state)];
+      const double sign = axis[0] < 0 ? 1.0 : -1.0;  // rotation about -x raises phi
+      const double dphi_rows = sign * dtheta / unroll_step[wi].first;
+      cv::Mat mask;
+      const int hw = opt.flow_window_px / 2;
+      cv::erode(prev.seen, mask, cv::Mat(), cv::Point(-1, -1), hw);
+      std::vector<cv::Point2f> a;
+      cv::goodFeaturesToTrack(prev.img, a, opt.flow_max_features, 0.01, 3, mask, 5);
       if (a.empty()) continue;
+      const double row_shift = (prev.phi0 - cur.phi0) / unroll_step[wi].first + dphi_rows;
+      const double col_shift = 0.5 * (cur.img.cols - prev.img.cols);
+      std::vector<cv::Point2f> b(a.size());
+      for (std::size_t i = 0; i < a.size(); ++i)
+        b[i] = cv::Point2f(a[i].x + float(col_shift), a[i].y + float(row_shift));
       const cv::Size win(opt.flow_window_px, opt.flow_window_px);
       const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
       std::vector<std::uint8_t> st, st_back;
       std::vector<float> err, err_back;
-      cv::calcOpticalFlowPyrLK(prev_gray, cur_gray, a, b, st, err, win, opt.flow_levels, term,
+      cv::calcOpticalFlowPyrLK(prev.img, cur.img, a, b, st, err, win, opt.flow_levels, term,
                                cv::OPTFLOW_USE_INITIAL_FLOW);
       std::vector<cv::Point2f> back = a;
-      cv::calcOpticalFlowPyrLK(cur_gray, prev_gray, b, back, st_back, err_back, win,
-                               opt.flow_levels, term, cv::OPTFLOW_USE_INITIAL_FLOW);
+      cv::calcOpticalFlowPyrLK(cur.img, prev.img, b, back, st_back, err_back, win, opt.flow_levels,
+                               term, cv::OPTFLOW_USE_INITIAL_FLOW);
       int track = 0;
       for (std::size_t i = 0; i < a.size(); ++i) {
         if (!st[i] || !st_back[i]) continue;
         if (std::hypot(back[i].x - a[i].x, back[i].y - a[i].y) > opt.flow_fb_px) continue;
+        // Far from the predicted motion: something that does not turn with the tread (a part
+        // in front of it) or a neighbouring grouser.
+        if (std::hypot(b[i].x - a[i].x - float(col_shift), b[i].y - a[i].y - float(row_shift)) >
+            opt.flow_gate_px)
+          continue;
         const int bx = int(std::lround(b[i].x)), by = int(std::lround(b[i].y));
-        if (bx < 0 || by < 0 || bx >= cam.width() || by >= cam.height()) continue;
-        // Covariance: image noise over the window's structure tensor.
-        const int hw = opt.flow_window_px / 2;
-        const cv::Rect rw = cv::Rect(bx - hw, by - hw, 2 * hw + 1, 2 * hw + 1) &
-                            cv::Rect(0, 0, cur_gray.cols, cur_gray.rows);
+        if (bx < hw || by < hw || bx >= cur.img.cols - hw || by >= cur.img.rows - hw) continue;
+        if (!cur.seen.at<std::uint8_t>(by, bx)) continue;
+        // Back to the image: both ends through their own frame's geometry.
+        auto pixel = [&](const Rigid3d& T, const Unrolled& u, double col, double row, Vec2d* uv) {
+          return cam.Project(Vec3d(T * TreadPoint(w, Phi(u, row, wi), X(u, col, wi))), uv);
+        };
+        Measurement m;
+        if (!pixel(prev_cam_from_zero, prev, a[i].x, a[i].y, &m.pixel_prev) ||
+            !pixel(cam_from_zero, cur, b[i].x, b[i].y, &m.pixel))
+          continue;
+        // Covariance: image noise over the window's structure tensor, in grid cells, then
+        // through the grid-to-image Jacobian.
+        const cv::Rect rw(bx - hw, by - hw, 2 * hw + 1, 2 * hw + 1);
         cv::Mat gx, gy;
-        cv::Sobel(cur_gray(rw), gx, CV_32F, 1, 0, 3, 1.0 / 8);
-        cv::Sobel(cur_gray(rw), gy, CV_32F, 0, 1, 3, 1.0 / 8);
-        const double gxx = gx.dot(gx), gyy = gy.dot(gy), gxy = gx.dot(gy);
+        cv::Sobel(cur.img(rw), gx, CV_32F, 1, 0, 3, 1.0 / 8);
+        cv::Sobel(cur.img(rw), gy, CV_32F, 0, 1, 3, 1.0 / 8);
         Mat2d G;
-        G << gxx, gxy, gxy, gyy;
+        G << gx.dot(gx), gx.dot(gy), gx.dot(gy), gy.dot(gy);
         if (!(G.determinant() > 1e-6)) continue;
         const double noise = std::max(1.5, 1.25 * double(err[i]));  // [DN]
-        Mat2d cov_px = noise * noise * G.inverse();
-        cov_px += 0.05 * 0.05 * Mat2d::Identity();
-        Measurement m;
+        const Mat2d cov_cell = noise * noise * G.inverse() + 0.05 * 0.05 * Mat2d::Identity();
+        Vec2d du, dv;
+        if (!pixel(cam_from_zero, cur, b[i].x + 0.5, b[i].y, &du) ||
+            !pixel(cam_from_zero, cur, b[i].x, b[i].y + 0.5, &dv))
+          continue;
+        Mat2d J;
+        J.col(0) = (du - m.pixel) / 0.5;
+        J.col(1) = (dv - m.pixel) / 0.5;
         m.type = MeasurementType::kFlow;
         m.link = w.link;
         m.link_name = rover.links[std::size_t(w.link)].name;
         m.id = m.link_name + ":" + std::to_string(track++);
-        m.pixel = Vec2d(b[i].x, b[i].y);
-        m.pixel_prev = Vec2d(a[i].x, a[i].y);
-        if (!camera::PixelToBearing(cam, m.pixel, cov_px, &m.obs)) continue;
+        if (!camera::PixelToBearing(cam, m.pixel, J * cov_cell * J.transpose(), &m.obs)) continue;
         if (!cam.Unproject(m.pixel_prev, &m.bearing_prev)) continue;
         fm->measurements.push_back(m);
       }
     }
+    prev_unrolled = std::move(cur_unrolled);
   }
 
   FrameMeasurements Measure(const Image& rgb_in, TimestampNs t, const double* predicted,
@@ -719,8 +871,8 @@ struct Measurer::Impl {
       prev_state.assign(predicted, predicted + rover.num_states());
     } else {
       prev_state.clear();
+      prev_unrolled.clear();
     }
-    gray.copyTo(prev_gray);
     return fm;
   }
 };
@@ -737,7 +889,7 @@ FrameMeasurements Measurer::Measure(const Image& rgb, TimestampNs timestamp_ns,
 }
 
 void Measurer::Reset() {
-  impl_->prev_gray.release();
+  impl_->prev_unrolled.clear();
   impl_->prev_state.clear();
 }
 

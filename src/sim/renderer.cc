@@ -616,12 +616,10 @@ struct Renderer::Impl {
     std::vector<Vec3d> centre_from_origin;  // bounding sphere centre - camera centre
   };
 
-  void Place(const double* state, const GroundPose& ground, Frame* f) const {
+  // The primitives posed for a state (no culling lists).
+  void PlacePrims(const double* state, Frame* f) const {
     std::vector<Rigid3d> poses;
     kinematics::ForwardKinematics(rover, state, &poses);
-    f->ground = ground;
-    f->cos_heading = std::cos(ground.heading);
-    f->sin_heading = std::sin(ground.heading);
     f->placed.resize(prims.size());
     f->centre_from_origin.resize(prims.size());
     for (std::size_t i = 0; i < prims.size(); ++i) {
@@ -633,6 +631,29 @@ struct Renderer::Impl {
       pl.camera_in_prim = pl.prim_from_mount * origin;
       f->centre_from_origin[i] = pl.centre - origin;
     }
+  }
+
+  // Whether the camera sees `p_in_mount`: nothing of the rover between them (a point on a
+  // surface is seen when that surface is the first hit, to 0.1 mm).
+  bool Visible(const Frame& f, const Vec3d& p_in_mount) const {
+    const Vec3d rel = p_in_mount - origin;
+    const double dist = rel.norm();
+    if (!(dist > 0)) return false;
+    const Vec3d d = rel / dist;
+    for (std::size_t i = 0; i < prims.size(); ++i) {
+      const Placed& pl = f.placed[i];
+      Hit hit;
+      if (IntersectLocal<false>(prims[i], pl, i, pl.camera_in_prim, d, dist - 1e-4, &hit))
+        return false;
+    }
+    return true;
+  }
+
+  void Place(const double* state, const GroundPose& ground, Frame* f) const {
+    PlacePrims(state, f);
+    f->ground = ground;
+    f->cos_heading = std::cos(ground.heading);
+    f->sin_heading = std::sin(ground.heading);
     // Which primitives can cast a shadow on which: a caster's cull sphere, swept towards the sun
     // from any point of a receiver's cull sphere.
     const Vec3d& sun_dir = opt.sun_in_mount;
@@ -995,6 +1016,16 @@ Image Renderer::Render(const double* state, const GroundPose& ground, const Fram
 void Renderer::Render(const double* state, const GroundPose& ground, const FrameLighting& light,
                       std::uint64_t frame_index, Image* out) const {
   impl_->RenderImage(state, ground, light, frame_index, out);
+}
+
+std::vector<bool> Renderer::Visible(const double* state,
+                                    const std::vector<Vec3d>& points_in_mount) const {
+  Impl::Frame f;
+  impl_->PlacePrims(state, &f);
+  std::vector<bool> out;
+  out.reserve(points_in_mount.size());
+  for (const Vec3d& p : points_in_mount) out.push_back(impl_->Visible(f, p));
+  return out;
 }
 
 Image Renderer::RenderBlurred(const std::vector<std::vector<double>>& states,

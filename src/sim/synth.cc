@@ -11,6 +11,8 @@
 #include "optikin/core/error.h"
 #include "optikin/io/camera_io.h"
 #include "optikin/io/log.h"
+#include "optikin/io/measurements_io.h"
+#include "optikin/measure/measurer.h"
 
 namespace optikin::sim {
 
@@ -110,6 +112,68 @@ void WriteCameraFor(const camera::Camera& cam, const std::string& path) {
   } catch (const UnsupportedError&) {
     io::WriteCamera(cam, path, io::CameraFormat::kKalibr);
   }
+}
+
+}  // namespace
+
+namespace {
+
+// truth/measurements.jsonl: the exact projection of every tag corner, colour marker and
+// correction marker the camera sees in each frame, in the schema `optikin measure` writes
+// (docs/measurements.md), with zero covariance. A correction marker counts as seen when its
+// centre and its four corners are, facing the camera (kCorrectionMarkerMinCos).
+void WriteTruthMeasurements(const io::RoverSetup& truth, const RenderOptions& ropt,
+                            const io::JointTable& table, const std::string& path) {
+  RenderOptions light = ropt;
+  light.supersampling = 1;
+  const Renderer renderer(truth.rover, truth.camera, light);
+  io::MeasurementsWriter writer(path);
+  for (std::size_t k = 0; k < table.rows.size(); ++k) {
+    const double* q = table.rows[k].data();
+    std::vector<kinematics::Rigid3d> poses;
+    kinematics::ForwardKinematics(truth.rover, q, &poses);
+    measure::FrameMeasurements fm;
+    fm.timestamp_ns = table.timestamps_ns[k];
+    const auto points = measure::ProjectModelPoints(truth.rover, truth.camera, q);
+    std::vector<Vec3d> in_mount;
+    std::vector<std::size_t> first(points.size());
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const measure::Measurement& m = points[i];
+      const kinematics::Rigid3d& mount_from_link = poses[std::size_t(m.link)];
+      first[i] = in_mount.size();
+      in_mount.push_back(mount_from_link * m.p_in_link);
+      if (m.type == measure::MeasurementType::kCorrectionMarker) {
+        // Seen only facing the camera within the detector's limit (measurer.h).
+        const Vec3d p_cam = truth.rover.cam_from_mount * in_mount.back();
+        const Vec3d n_cam =
+            truth.rover.cam_from_mount.R *
+            (mount_from_link.R * Vec3d(0, m.p_in_link[1], m.p_in_link[2]).normalized());
+        if (n_cam.dot(-p_cam) < measure::kCorrectionMarkerMinCos * p_cam.norm())
+          in_mount.push_back(Vec3d::Zero());  // the camera centre: never seen
+        const kinematics::Link& link = truth.rover.links[std::size_t(m.link)];
+        const double r = link.wheel->radius;
+        const double a = std::atan2(m.p_in_link[1], m.p_in_link[2]);
+        for (const auto& cm : link.correction_markers) {
+          if (std::abs(std::remainder(cm.angle - a, 2 * kPi)) > 1e-9) continue;
+          const double dl = 0.5 * cm.length / r;
+          for (const double da : {-dl, dl})
+            for (const double x : {-0.5 * cm.width, 0.5 * cm.width})
+              in_mount.push_back(mount_from_link *
+                                 Vec3d(x, r * std::sin(a + da), r * std::cos(a + da)));
+          break;
+        }
+      }
+    }
+    const std::vector<bool> seen = renderer.Visible(q, in_mount);
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const std::size_t end = i + 1 < points.size() ? first[i + 1] : in_mount.size();
+      bool all = true;
+      for (std::size_t j = first[i]; j < end; ++j) all = all && seen[j];
+      if (all) fm.measurements.push_back(points[i]);
+    }
+    writer.Append(fm);
+  }
+  writer.Close();
 }
 
 }  // namespace
@@ -238,6 +302,7 @@ SynthResult Synthesize(const std::string& nominal_rover_file, const SynthOptions
   io::WriteJointTable(out_dir + "/reference/data.csv",
                       ReferenceReadings(truth.rover, traj, o.seed));
   io::WriteJointTable(out_dir + "/truth/data.csv", truth_table);
+  WriteTruthMeasurements(truth, ropt, truth_table, out_dir + "/truth/measurements.jsonl");
   WriteCameraFor(nominal.camera, out_dir + "/camera.yaml");
   io::WriteRover(nominal.rover, out_dir + "/rover.yaml", "camera.yaml");
   WriteCameraFor(truth.camera, out_dir + "/truth/camera.yaml");

@@ -147,9 +147,7 @@ TEST(Measure, HalfShadowedColourMarkerIsDroppedNotShifted) {
   EXPECT_GE(f.markers_dropped, 1);
 }
 
-// Known failing (issue 4 open): the marker facing the camera on wheel_rl is not found (the
-// per-angle brightness test or the area check rejects it). Enable when fixed.
-TEST(Measure, DISABLED_CorrectionMarkerSeenWhenFacingTheCameraAndGivesTheWheelAngle) {
+TEST(Measure, CorrectionMarkerSeenWhenFacingTheCameraAndGivesTheWheelAngle) {
   const sim::Renderer r(Rig().rover, Rig().camera, sim::RenderOptions());
   Measurer meas(Rig().rover, Rig().camera);
   // The camera sees each tread best where its normal points back up at the mast: -0.88 rad on
@@ -167,17 +165,65 @@ TEST(Measure, DISABLED_CorrectionMarkerSeenWhenFacingTheCameraAndGivesTheWheelAn
   EXPECT_GT(seen["wheel_fl"]->wheel_angle_sigma, 0);
 }
 
-// Known failing (issue 4 open): seeded with the exact spin, LK still moves tracks by ~5% of a
-// 0.12 rad spin, and two wheels keep 25-29 forward-backward-consistent tracks, not 30.
-TEST(Measure, DISABLED_WheelFlowGivesTheSpin) {
+// Over a revolution of the wheels, the marker is reported exactly in the frames where the
+// renderer says all of it is in view and it faces the camera within the detector's limit; frames
+// within 0.04 of that limit's cosine could go either way and are not counted.
+TEST(Measure, CorrectionMarkerReportedExactlyWhenVisible) {
+  const sim::Renderer r(Rig().rover, Rig().camera, sim::RenderOptions());
+  Measurer meas(Rig().rover, Rig().camera);
+  const auto& rover = Rig().rover;
+  int agree = 0, seen = 0;
+  for (int step = 0; step < 36; ++step) {
+    std::vector<double> q = {0.05, 0.01, -0.04, 0, 0.1, -0.1, 0, 0, 0, 0};
+    for (int w = 0; w < 4; ++w) q[std::size_t(6 + w)] = 2 * kPi * step / 36 + 0.4 * w;
+    meas.Reset();
+    const FrameMeasurements f =
+        meas.Measure(r.Render(q.data(), {}, {}, std::uint64_t(step)), 0, q.data());
+    std::vector<Rigid3d> poses;
+    kinematics::ForwardKinematics(rover, q.data(), &poses);
+    for (const char* name : {"wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr"}) {
+      const int l = rover.LinkIndex(name);
+      const auto& link = rover.links[std::size_t(l)];
+      const double rr = link.wheel->radius, dl = 0.5 * link.correction_markers[0].length / rr,
+                   hw = 0.5 * link.correction_markers[0].width;
+      std::vector<Vec3d> pts = {poses[std::size_t(l)] * Vec3d(0, 0, rr)};
+      for (const double da : {-dl, dl})
+        for (const double x : {-hw, hw})
+          pts.push_back(poses[std::size_t(l)] * Vec3d(x, rr * std::sin(da), rr * std::cos(da)));
+      bool all = true;
+      for (bool b : r.Visible(q.data(), pts)) all = all && b;
+      const Vec3d pc = rover.cam_from_mount * pts[0];
+      const Vec3d n = rover.cam_from_mount.R * (poses[std::size_t(l)].R * Vec3d::UnitZ());
+      const double cosv = n.dot(-pc) / pc.norm();
+      Vec2d uv;
+      const bool in_image = Rig().camera.Project(pc, &uv) && Rig().camera.InImage(uv);
+      const bool truth = all && in_image && cosv >= kCorrectionMarkerMinCos;
+      if (all && std::abs(cosv - kCorrectionMarkerMinCos) < 0.04) continue;  // borderline
+      bool reported = false;
+      for (const Measurement* m : OfType(f, MeasurementType::kCorrectionMarker))
+        reported = reported || m->link_name == name;
+      EXPECT_EQ(reported, truth) << name << " step " << step << " cos " << cosv;
+      agree += reported == truth;
+      seen += truth;
+    }
+  }
+  EXPECT_GE(seen, 20) << "the sweep should show the markers in many frames";
+  std::printf("correction markers: %d agreeing decisions, %d visible\n", agree, seen);
+}
+
+// Flow between two frames of wheels spinning by `spin`, measured with a prediction whose wheel
+// angles are off by `seed_error` in the second frame; checks that each track stays on its
+// material point of the tread.
+void CheckFlow(double spin, double seed_error) {
   const sim::Renderer r(Rig().rover, Rig().camera, sim::RenderOptions());
   Measurer meas(Rig().rover, Rig().camera);
   std::vector<double> q0 = {0, 0, 0, 0, 0.1, -0.1, 1.0, 1.0, 1.0, 1.0};
   std::vector<double> q1 = q0;
-  const double spin = 0.12;  // rad per frame
   for (int w = 6; w < 10; ++w) q1[std::size_t(w)] += spin;
+  std::vector<double> predicted = q1;
+  for (int w = 6; w < 10; ++w) predicted[std::size_t(w)] += seed_error;
   meas.Measure(r.Render(q0.data(), {}, {}, 0), 0, q0.data());
-  const FrameMeasurements f = meas.Measure(r.Render(q1.data(), {}, {}, 1), 1, q1.data());
+  const FrameMeasurements f = meas.Measure(r.Render(q1.data(), {}, {}, 1), 1, predicted.data());
   // Each track: the tread point under its previous and current bearing, as wheel angles.
   std::map<std::string, std::vector<double>> per_wheel;
   const auto& rover = Rig().rover;
@@ -204,9 +250,18 @@ TEST(Measure, DISABLED_WheelFlowGivesTheSpin) {
     EXPECT_GE(v.size(), 30u) << name;
     std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
     // A tracked point stays on its material point: residual spin near zero against 0.12.
-    EXPECT_LT(std::abs(v[v.size() / 2]), 0.02 * spin + 1e-3) << name;
+    EXPECT_LT(std::abs(v[v.size() / 2]), 1e-3) << name;  // 0.1 mm of tread
+    std::printf("%s: %zu tracks, median residual %.5f rad of a %.2f rad spin (seed off by %.2f)\n",
+                name.c_str(), v.size(), v[v.size() / 2], spin, seed_error);
   }
 }
+
+TEST(Measure, WheelFlowFollowsTheTread) { CheckFlow(0.12, 0.0); }
+
+// At driving speed the tread moves more than half a grouser spacing per frame; the seed from the
+// prediction keeps LK off the neighbouring grouser, and LK corrects a seed that is off by 0.03
+// rad (3 mm of tread).
+TEST(Measure, WheelFlowFollowsTheTreadFromAnInexactSeed) { CheckFlow(0.3, 0.03); }
 
 TEST(Measure, BadImagesGiveErrorsOrNothing) {
   Measurer meas(Rig().rover, Rig().camera);

@@ -13,6 +13,11 @@
 
 namespace optikin::measure {
 
+// A correction marker counts as seen when all of it is unoccluded and its face is within 70
+// degrees of the line of sight (beyond, it is a sliver whose centroid says little). The detector
+// and the renderer's truth use the same rule.
+constexpr double kCorrectionMarkerMinCos = 0.34;
+
 struct MeasureOptions {
   // AprilTags.
   int full_frame_decimate = 2;       // libapriltag quad_decimate for full-frame detection
@@ -27,10 +32,11 @@ struct MeasureOptions {
   // Correction markers.
   double correction_brightness = 2.0;  // marker brightness over the tread's median
   // Wheel flow.
-  int flow_max_features = 60;  // per wheel
+  int flow_max_features = 100;  // per wheel
   int flow_window_px = 15;
   int flow_levels = 2;
-  double flow_fb_px = 0.5;  // forward-backward consistency
+  double flow_fb_px = 0.5;    // forward-backward consistency [unrolled tread cells, ~px]
+  double flow_gate_px = 8.0;  // largest departure from the predicted motion [cells]
   bool tags = true, colour = true, correction = true, flow = true;
 };
 

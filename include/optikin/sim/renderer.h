@@ -63,6 +63,11 @@ class Renderer {
                       const std::vector<GroundPose>& grounds, const FrameLighting& light,
                       std::uint64_t frame_index) const;
 
+  // For each point (mount frame): whether the camera sees it at this state, i.e. no part of the
+  // rover lies between them (points on a surface count as seen when that surface is the first
+  // hit). Not whether it is inside the image: project for that.
+  std::vector<bool> Visible(const double* state, const std::vector<Vec3d>& points_in_mount) const;
+
   const RenderOptions& options() const { return options_; }
 
  private:
