@@ -98,7 +98,7 @@ struct Measurer::Impl {
   apriltag_detector_t* local = nullptr;     // rectified views
   Linearizer lin;
   std::vector<double> prev_state;  // the previous frame's prediction, for the flow
-  cv::Mat gray, gray_lin;
+  cv::Mat grey_lin;                // full-frame detection's buffer
 
   Impl(const kinematics::RoverModel& r, const camera::Camera& c, const MeasureOptions& o)
       : rover(r), cam(c), opt(o) {
@@ -181,8 +181,12 @@ struct Measurer::Impl {
     out->push_back(m);
   }
 
-  void DetectFullFrame(FrameMeasurements* fm) {
-    image_u8_t im{gray_lin.cols, gray_lin.rows, int(gray_lin.step), gray_lin.data};
+  void DetectFullFrame(const cv::Mat& rgb, FrameMeasurements* fm) {
+    // Detect in linear intensity: anti-aliased edges in gamma-encoded values pull the fitted
+    // lines (docs/measurements.md).
+    cv::cvtColor(rgb, grey_lin, cv::COLOR_RGB2GRAY);
+    cv::LUT(grey_lin, cv::Mat(1, 256, CV_8U, lin.lut8.data()), grey_lin);
+    image_u8_t im{grey_lin.cols, grey_lin.rows, int(grey_lin.step), grey_lin.data};
     zarray_t* found = apriltag_detector_detect(detector, &im);
     for (int i = 0; i < zarray_size(found); ++i) {
       apriltag_detection_t* d;
@@ -204,23 +208,66 @@ struct Measurer::Impl {
     fm->full_frame_tags = true;
   }
 
-  // Resamples the linear-intensity image into a virtual view (bilinear).
-  cv::Mat Resample(const VirtualView& v) const {
-    cv::Mat mx(v.n, v.n, CV_32F), my(v.n, v.n, CV_32F);
-    for (int y = 0; y < v.n; ++y) {
-      for (int x = 0; x < v.n; ++x) {
+  // Fisheye pixel of each cell of a rows x cols grid, `point(x, y)` giving the camera-frame
+  // point (or ray) of cell (x, y): projected every kGridStep cells and interpolated bilinearly
+  // in between (the mapping is smooth: under 0.01 px of error at this step), directly where a
+  // node does not project. Cells that do not project get (-10, -10).
+  static constexpr int kGridStep = 4;
+  template <typename F>
+  void ProjectGrid(int rows, int cols, F&& point, cv::Mat* mx, cv::Mat* my) const {
+    const int gr = (rows - 1) / kGridStep + 2, gc = (cols - 1) / kGridStep + 2;
+    std::vector<Vec2d> node(std::size_t(gr * gc));
+    std::vector<char> ok(std::size_t(gr * gc));
+    for (int gy = 0; gy < gr; ++gy)
+      for (int gx = 0; gx < gc; ++gx) {
+        const std::size_t k = std::size_t(gy * gc + gx);
+        ok[k] = cam.Project(Vec3d(point(double(gx * kGridStep), double(gy * kGridStep))), &node[k]);
+      }
+    mx->create(rows, cols, CV_32F);
+    my->create(rows, cols, CV_32F);
+    for (int y = 0; y < rows; ++y) {
+      const int gy = y / kGridStep;
+      const double fy = double(y - gy * kGridStep) / kGridStep;
+      for (int x = 0; x < cols; ++x) {
+        const int gx = x / kGridStep;
+        const double fx = double(x - gx * kGridStep) / kGridStep;
+        const std::size_t k = std::size_t(gy * gc + gx);
         Vec2d uv;
-        if (!cam.Project(v.Ray(x, y), &uv)) uv = Vec2d(-10, -10);
-        mx.at<float>(y, x) = float(uv[0]);
-        my.at<float>(y, x) = float(uv[1]);
+        if (ok[k] && ok[k + 1] && ok[k + std::size_t(gc)] && ok[k + std::size_t(gc) + 1]) {
+          uv = (1 - fy) * ((1 - fx) * node[k] + fx * node[k + 1]) +
+               fy * ((1 - fx) * node[k + std::size_t(gc)] + fx * node[k + std::size_t(gc) + 1]);
+        } else if (!cam.Project(Vec3d(point(double(x), double(y))), &uv)) {
+          uv = Vec2d(-10, -10);
+        }
+        mx->at<float>(y, x) = float(uv[0]);
+        my->at<float>(y, x) = float(uv[1]);
       }
     }
-    cv::Mat out;
-    cv::remap(gray_lin, out, mx, my, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+  }
+
+  // Resamples the image through a map (bilinear), converting to grey (and, with `linear`, to
+  // linear intensity) only the part of the image the map reads.
+  cv::Mat Resample(const cv::Mat& rgb, cv::Mat mx, cv::Mat my, bool linear) const {
+    double x0, x1, y0, y1;
+    cv::minMaxLoc(mx, &x0, &x1);
+    cv::minMaxLoc(my, &y0, &y1);
+    const cv::Rect roi = cv::Rect(cv::Point(int(std::floor(std::max(x0, -1.0))) - 1,
+                                            int(std::floor(std::max(y0, -1.0))) - 1),
+                                  cv::Point(int(std::ceil(x1)) + 2, int(std::ceil(y1)) + 2)) &
+                         cv::Rect(0, 0, rgb.cols, rgb.rows);
+    cv::Mat out(mx.size(), CV_8U, cv::Scalar(0));
+    if (roi.area() <= 0) return out;
+    cv::Mat grey;
+    cv::cvtColor(rgb(roi), grey, cv::COLOR_RGB2GRAY);
+    if (linear)
+      cv::LUT(grey, cv::Mat(1, 256, CV_8U, const_cast<std::uint8_t*>(lin.lut8.data())), grey);
+    mx -= float(roi.x);
+    my -= float(roi.y);
+    cv::remap(grey, out, mx, my, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
     return out;
   }
 
-  void TrackTags(const std::vector<Rigid3d>& poses, FrameMeasurements* fm) {
+  void TrackTags(const cv::Mat& rgb, const std::vector<Rigid3d>& poses, FrameMeasurements* fm) {
     for (const TagInfo& t : tags) {
       const Rigid3d cam_from_tag = CamFromLink(poses, t.link) * t.link_from_tag;
       const Vec3d centre = cam_from_tag.t;
@@ -250,7 +297,10 @@ struct Measurer::Impl {
       }
       v.n = std::clamp(int(std::ceil(2 * (1 + opt.tag_view_margin) * half * v.f)) + 8, 24, 400);
       v.c = 0.5 * (v.n - 1);
-      cv::Mat patch = Resample(v);
+      cv::Mat mx, my;
+      ProjectGrid(
+          v.n, v.n, [&](double px, double py) { return v.Ray(px, py); }, &mx, &my);
+      cv::Mat patch = Resample(rgb, mx, my, true);
       image_u8_t im{patch.cols, patch.rows, int(patch.step), patch.data};
       zarray_t* found = apriltag_detector_detect(local, &im);
       for (int i = 0; i < zarray_size(found); ++i) {
@@ -464,181 +514,15 @@ struct Measurer::Impl {
     return CamFromLink(poses, w.parent) * rover.joints[std::size_t(w.joint)].parent_from_joint;
   }
 
-  // Mask of the tread surface that faces the camera (eroded off its outline).
-  cv::Mat TreadMask(const std::vector<Rigid3d>& poses, const WheelInfo& w, cv::Rect* bbox) const {
-    const Rigid3d T = CamFromWheelZero(poses, w);
-    const double r = w.cyl.radius, hw = 0.5 * w.cyl.width;
-    cv::Mat mask(cam.height(), cam.width(), CV_8U, cv::Scalar(0));
-    const int na = 72;
-    for (int k = 0; k < na; ++k) {
-      // Neighbouring quads overlap by a quarter step: no hairline gaps for the erosion to open.
-      const double a0 = 2 * kPi * (k - 0.25) / na, a1 = 2 * kPi * (k + 1.25) / na;
-      const double am = 0.5 * (a0 + a1);
-      const Vec3d pm = T * Vec3d(0, r * std::sin(am), r * std::cos(am));
-      const Vec3d nm = T.R * Vec3d(0, std::sin(am), std::cos(am));
-      if (!(nm.dot(-pm) > 0.05 * pm.norm())) continue;
-      std::vector<cv::Point> quad;
-      for (const auto& [a, x] :
-           std::array<std::pair<double, double>, 4>{{{a0, -hw}, {a1, -hw}, {a1, hw}, {a0, hw}}}) {
-        Vec2d uv;
-        if (!cam.Project(Vec3d(T * Vec3d(x, r * std::sin(a), r * std::cos(a))), &uv)) break;
-        quad.emplace_back(int(std::lround(uv[0] * 16)), int(std::lround(uv[1] * 16)));
-      }
-      if (quad.size() == 4) cv::fillConvexPoly(mask, quad, cv::Scalar(255), cv::LINE_8, 4);
-    }
-    cv::erode(mask, mask, cv::Mat(), cv::Point(-1, -1), 2);
-    *bbox = cv::boundingRect(mask);
-    return mask;
-  }
-
-  // Ray from the camera along b onto the wheel's tread cylinder: the point in the wheel-zero
-  // frame (nearest hit), false if it misses.
-  bool OnTread(const std::vector<Rigid3d>& poses, const WheelInfo& w, const Vec3d& b,
-               Vec3d* p_zero) const {
-    const Rigid3d zero_from_cam = CamFromWheelZero(poses, w).Inverse();
-    const Vec3d o = zero_from_cam.t, d = zero_from_cam.R * b;
-    const double a = d[1] * d[1] + d[2] * d[2];
-    const double bb = o[1] * d[1] + o[2] * d[2];
-    const double c = o[1] * o[1] + o[2] * o[2] - w.cyl.radius * w.cyl.radius;
-    const double disc = bb * bb - a * c;
-    if (a < 1e-12 || disc < 0) return false;
-    const double t = (-bb - std::sqrt(disc)) / a;
-    if (!(t > 0)) return false;
-    *p_zero = o + t * d;
-    return std::abs((*p_zero)[0]) <= 0.5 * w.cyl.width + 1e-3;
-  }
-
-  void CorrectionMarkers(const cv::Mat& rgb, const std::vector<Rigid3d>& poses,
-                         FrameMeasurements* fm) {
-    for (const WheelInfo& w : wheels) {
-      if (w.markers.empty()) continue;
-      cv::Rect box;
-      const cv::Mat mask = TreadMask(poses, w, &box);
-      if (box.area() < 16) continue;
-      // Brightness relative to the bare tread at the same angle: the tread's lighting changes
-      // with its normal, grousers add a little, the white marker much more.
-      const int kBins = 48;
-      std::vector<std::vector<float>> bins(kBins);
-      cv::Mat lum(box.size(), CV_32F, cv::Scalar(0));
-      cv::Mat bin_of(box.size(), CV_32S, cv::Scalar(-1));
-      for (int y = 0; y < box.height; ++y) {
-        const std::uint8_t* p = rgb.ptr<std::uint8_t>(box.y + y) + 3 * box.x;
-        for (int x = 0; x < box.width; ++x) {
-          if (!mask.at<std::uint8_t>(box.y + y, box.x + x)) continue;
-          Vec3d b, q;
-          if (!cam.Unproject(Vec2d(box.x + x, box.y + y), &b) || !OnTread(poses, w, b, &q))
-            continue;
-          const double phi = std::atan2(q[1], q[2]);
-          const int k = std::clamp(int((phi + kPi) / (2 * kPi) * kBins), 0, kBins - 1);
-          const float L = lin.lut[p[3 * x]] + lin.lut[p[3 * x + 1]] + lin.lut[p[3 * x + 2]];
-          lum.at<float>(y, x) = L;
-          bin_of.at<int>(y, x) = k;
-          bins[std::size_t(k)].push_back(L);
-        }
-      }
-      // The bare tread's level at each angle: the 20th percentile over +-3 bins (the marker
-      // fills most of the 1-2 bins it lies in, at most a third of the 7).
-      std::vector<float> base(kBins, 0.0f);
-      std::vector<float> v;
-      for (int k = 0; k < kBins; ++k) {
-        if (bins[std::size_t(k)].empty()) continue;
-        v.clear();
-        for (int d = -3; d <= 3; ++d) {
-          const auto& b = bins[std::size_t((k + d + kBins) % kBins)];
-          v.insert(v.end(), b.begin(), b.end());
-        }
-        if (v.size() < 16) continue;
-        std::nth_element(v.begin(), v.begin() + long(v.size() / 5), v.end());
-        base[std::size_t(k)] = v[v.size() / 5];
-      }
-      cv::Mat bright(box.size(), CV_8U, cv::Scalar(0));
-      for (int y = 0; y < box.height; ++y)
-        for (int x = 0; x < box.width; ++x) {
-          const int k = bin_of.at<int>(y, x);
-          if (k < 0 || base[std::size_t(k)] <= 0) continue;
-          if (lum.at<float>(y, x) > float(opt.correction_brightness) * base[std::size_t(k)])
-            bright.at<std::uint8_t>(y, x) = 255;
-        }
-      // Close small gaps (a lighting terminator or a grouser edge across the marker).
-      cv::morphologyEx(bright, bright, cv::MORPH_CLOSE,
-                       cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
-      bright &= mask(box);
-      cv::Mat labels, stats, cents;
-      const int nlab = cv::connectedComponentsWithStats(bright, labels, stats, cents, 8);
-      // Candidates, largest first; the first that is a whole marker facing the camera wins.
-      std::vector<int> order;
-      for (int k = 1; k < nlab; ++k)
-        if (stats.at<int>(k, cv::CC_STAT_AREA) >= 12) order.push_back(k);
-      std::sort(order.begin(), order.end(), [&](int x, int y) {
-        return stats.at<int>(x, cv::CC_STAT_AREA) > stats.at<int>(y, cv::CC_STAT_AREA);
-      });
-      for (int k : order) {
-        Measurement m;
-        if (CorrectionCandidate(
-                poses, w, stats.at<int>(k, cv::CC_STAT_AREA),
-                Vec2d(cents.at<double>(k, 0) + box.x, cents.at<double>(k, 1) + box.y), &m)) {
-          fm->measurements.push_back(m);
-          break;
-        }
-      }
-    }
-  }
-
-  // A bright blob of `area` px centred at `uv` on the tread, as a correction marker: the whole
-  // marker must be seen (a marker cut by the tread's silhouette, or something else bright, has
-  // another area than the marker drawn where it was found) and face the camera.
-  bool CorrectionCandidate(const std::vector<Rigid3d>& poses, const WheelInfo& w, int area,
-                           const Vec2d& uv, Measurement* out) const {
-    Measurement& m = *out;
-    m.type = MeasurementType::kCorrectionMarker;
-    m.link = w.link;
-    m.link_name = rover.links[std::size_t(w.link)].name;
-    const kinematics::CorrectionMarker& cm = w.markers.front();
-    m.id = m.link_name + ":correction";
-    const double r = w.cyl.radius;
-    m.p_in_link = Vec3d(0, r * std::sin(cm.angle), r * std::cos(cm.angle));
-    m.pixel = uv;
-    const double sigma_px = std::max(0.3, 2.0 / std::sqrt(double(area)));
-    if (!FromPixel(cam, uv, sigma_px, &m.obs)) return false;
-    Vec3d p0;
-    if (!OnTread(poses, w, m.obs.bearing, &p0)) return false;
-    const Rigid3d T = CamFromWheelZero(poses, w);
-    const double phi = std::atan2(p0[1], p0[2]), dl = 0.5 * cm.length / r;
-    const Vec3d normal = T.R * Vec3d(0, std::sin(phi), std::cos(phi));
-    const Vec3d at = T * p0;
-    if (normal.dot(-at) < kCorrectionMarkerMinCos * at.norm()) return false;
-    std::vector<cv::Point2f> quad;
-    for (const auto& [da, x] : std::array<std::pair<double, double>, 4>{{{-dl, -0.5 * cm.width},
-                                                                         {dl, -0.5 * cm.width},
-                                                                         {dl, 0.5 * cm.width},
-                                                                         {-dl, 0.5 * cm.width}}}) {
-      Vec2d q;
-      if (!cam.Project(Vec3d(T * Vec3d(x, r * std::sin(phi + da), r * std::cos(phi + da))), &q))
-        return false;
-      quad.emplace_back(float(q[0]), float(q[1]));
-    }
-    const double expected = std::abs(cv::contourArea(quad));
-    if (!(area > 0.8 * expected && area < 1.25 * expected + 10)) return false;
-    // Wheel angle: the rotation about the joint axis taking the marker to where it is seen.
-    const Vec3d axis = rover.joints[std::size_t(w.joint)].axis.normalized();
-    const Vec3d a0 = m.p_in_link - axis.dot(m.p_in_link) * axis;
-    const Vec3d a1 = p0 - axis.dot(p0) * axis;
-    double theta = std::atan2(axis.dot(a0.cross(a1)), a0.dot(a1));
-    if (theta < 0) theta += 2 * kPi;
-    m.wheel_angle = theta;
-    // Angle noise: the centroid's noise as arc length on the tread.
-    m.wheel_angle_sigma = sigma_px / std::max(PixelsPerRadian(m.obs.bearing), 1.0) * at.norm() / r;
-    return true;
-  }
-
-  // --- wheel flow on the unrolled tread ---------------------------------------------------
-
   // A wheel's tread as seen in one frame, unrolled: row i is the angle phi0 + i dphi in the
-  // wheel's zero frame, column j the position x0 + j dx across the tread. A wheel rotation is a
-  // pure shift along the rows, so translational Lucas-Kanade is exact here (it is not in the
-  // image, where the curved tread foreshortens and rotates a window as it turns).
+  // wheel's zero frame (its joint frame at angle 0), column j the position across the tread. A
+  // wheel rotation is a pure shift along the rows, so translational Lucas-Kanade is exact here
+  // (it is not in the image, where the curved tread foreshortens and turns a window as it
+  // rotates), and a correction marker is an upright rectangle of known size.
   struct Unrolled {
-    cv::Mat img, seen;
+    cv::Mat lin;   // CV_32F linear intensity of each cell
+    cv::Mat img;   // CV_8U, the lighting divided out (for the flow)
+    cv::Mat seen;  // CV_8U, 255 where the cell faces the camera inside the image
     double phi0 = 0;
     bool valid = false;
   };
@@ -662,18 +546,30 @@ struct Measurer::Impl {
     return Vec3d(x, w.cyl.radius * std::sin(phi), w.cyl.radius * std::cos(phi));
   }
 
-  // Cosine between the tread normal at (phi) and the line of sight, in the camera frame.
+  // Cosine between the tread's normal at (phi, x) and the line of sight.
   double Facing(const Rigid3d& cam_from_zero, const WheelInfo& w, double phi, double x) const {
     const Vec3d p = cam_from_zero * TreadPoint(w, phi, x);
     const Vec3d n = cam_from_zero.R * Vec3d(0, std::sin(phi), std::cos(phi));
     return n.dot(-p) / p.norm();
   }
 
-  Unrolled Unroll(const cv::Mat& gray_img, const Rigid3d& cam_from_zero, std::size_t wi) const {
+  double Phi(const Unrolled& u, double row, std::size_t wi) const {
+    return u.phi0 + row * unroll_step[wi].first;
+  }
+  double X(const Unrolled& u, double col, std::size_t wi) const {
+    return (col - 0.5 * (u.lin.cols - 1)) * unroll_step[wi].second;
+  }
+
+  // +1 when turning the wheel joint raises phi (a rotation about -x), -1 about +x.
+  double PhiSign(const WheelInfo& w) const {
+    return rover.joints[std::size_t(w.joint)].axis[0] < 0 ? 1.0 : -1.0;
+  }
+
+  Unrolled Unroll(const cv::Mat& rgb, const Rigid3d& cam_from_zero, std::size_t wi) const {
     const WheelInfo& w = wheels[wi];
     const auto [dphi, dx] = unroll_step[wi];
     Unrolled u;
-    // The arc that faces the camera (under 180 degrees, one piece).
+    // The arc that faces the camera (under half a turn, one piece).
     const int ns = 360;
     std::vector<char> facing(ns);
     for (int k = 0; k < ns; ++k)
@@ -684,101 +580,174 @@ struct Measurer::Impl {
       if (facing[std::size_t(k)] && !facing[std::size_t((k + ns - 1) % ns)]) start = k;
     }
     if (start < 0 || count < 4) return u;
-    const double arc_start = 2 * kPi * start / ns;
-    u.phi0 = std::floor(arc_start / dphi) * dphi;  // on the wheel's fixed grid
+    u.phi0 = std::floor(2 * kPi * start / ns / dphi) * dphi;  // on the wheel's fixed grid
     // Every frame's grid has the same size (Lucas-Kanade needs it): half a turn, which holds
     // any arc that faces the camera.
     const int rows = int(std::ceil(kPi / dphi)) + 2;
     const int cols = std::max(1, int(std::floor(w.cyl.width / dx)));
-    const double x0 = -0.5 * (cols - 1) * dx;
-    cv::Mat mx(rows, cols, CV_32F), my(rows, cols, CV_32F);
+    u.lin = cv::Mat(rows, cols, CV_32F, cv::Scalar(0));  // for X()
+    cv::Mat mx, my;
+    ProjectGrid(
+        rows, cols,
+        [&](double col, double row) {
+          return Vec3d(cam_from_zero * TreadPoint(w, Phi(u, row, wi), X(u, col, wi)));
+        },
+        &mx, &my);
     u.seen = cv::Mat(rows, cols, CV_8U, cv::Scalar(0));
-    for (int i = 0; i < rows; ++i) {
-      const double phi = u.phi0 + i * dphi;
+    for (int i = 0; i < rows; ++i)
       for (int j = 0; j < cols; ++j) {
-        Vec2d uv(-10, -10);
-        const double x = x0 + j * dx;
-        if (Facing(cam_from_zero, w, phi, x) > 0.15 &&
-            cam.Project(Vec3d(cam_from_zero * TreadPoint(w, phi, x)), &uv) && cam.InImage(uv))
+        const Vec2d uv(mx.at<float>(i, j), my.at<float>(i, j));
+        if (Facing(cam_from_zero, w, Phi(u, i, wi), X(u, j, wi)) > 0.15 && cam.InImage(uv))
           u.seen.at<std::uint8_t>(i, j) = 255;
-        mx.at<float>(i, j) = float(uv[0]);
-        my.at<float>(i, j) = float(uv[1]);
       }
-    }
-    cv::Mat raw;
-    cv::remap(gray_img, raw, mx, my, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
-    // Lighting depends on the row (the tread's normal) and turns with the wheel: divide it out,
-    // in linear intensity, by each row's median smoothed over about a grouser spacing, so a
-    // material point keeps its brightness as it moves along the rows.
-    std::vector<double> level(std::size_t(rows), 0.0);
-    std::vector<float> vals;
-    for (int i = 0; i < rows; ++i) {
-      vals.clear();
+    const cv::Mat raw = Resample(rgb, mx, my, false);
+    for (int i = 0; i < rows; ++i)
       for (int j = 0; j < cols; ++j)
-        if (u.seen.at<std::uint8_t>(i, j)) vals.push_back(lin.lut[raw.at<std::uint8_t>(i, j)]);
-      if (vals.empty()) continue;
-      std::nth_element(vals.begin(), vals.begin() + long(vals.size() / 2), vals.end());
-      level[std::size_t(i)] = vals[vals.size() / 2];
-    }
-    const int half = std::max(1, int(0.2 / dphi));  // +-0.2 rad
+        if (u.seen.at<std::uint8_t>(i, j))
+          u.lin.at<float>(i, j) = lin.lut[raw.at<std::uint8_t>(i, j)];
+    // Lighting depends on the row (the tread's normal) and turns with the wheel: divide it out
+    // by each row's median smoothed over +-0.2 rad, so a material point keeps its brightness as
+    // it moves along the rows.
+    const std::vector<float> level = RowLevels(u, 0.5, int(0.2 / dphi), true);
     u.img = cv::Mat(rows, cols, CV_8U, cv::Scalar(0));
     for (int i = 0; i < rows; ++i) {
-      double sum = 0;
-      int n = 0;
-      for (int k = std::max(0, i - half); k <= std::min(rows - 1, i + half); ++k)
-        if (level[std::size_t(k)] > 0) sum += level[std::size_t(k)], ++n;
-      if (n == 0 || sum <= 0) continue;
-      const double gain = 80.0 * n / sum;
-      for (int j = 0; j < cols; ++j) {
-        if (!u.seen.at<std::uint8_t>(i, j)) continue;
-        u.img.at<std::uint8_t>(i, j) =
-            cv::saturate_cast<std::uint8_t>(gain * lin.lut[raw.at<std::uint8_t>(i, j)]);
-      }
+      if (!(level[std::size_t(i)] > 0)) continue;
+      const double gain = 80.0 / level[std::size_t(i)];
+      for (int j = 0; j < cols; ++j)
+        if (u.seen.at<std::uint8_t>(i, j))
+          u.img.at<std::uint8_t>(i, j) =
+              cv::saturate_cast<std::uint8_t>(gain * u.lin.at<float>(i, j));
     }
     u.valid = true;
     return u;
   }
 
-  // Rows/columns of the unrolled grid <-> tread coordinates.
-  double Phi(const Unrolled& u, double row, std::size_t wi) const {
-    return u.phi0 + row * unroll_step[wi].first;
-  }
-  double X(const Unrolled& u, double col, std::size_t wi) const {
-    return (col - 0.5 * (u.img.cols - 1)) * unroll_step[wi].second;
+  // Per row: the `quantile` of its seen cells, then over rows i +- half the mean (`mean`) or the
+  // median of those.
+  std::vector<float> RowLevels(const Unrolled& u, double quantile, int half, bool mean) const {
+    const int rows = u.lin.rows;
+    std::vector<float> q(std::size_t(rows), 0.0f), vals, window;
+    for (int i = 0; i < rows; ++i) {
+      vals.clear();
+      for (int j = 0; j < u.lin.cols; ++j)
+        if (u.seen.at<std::uint8_t>(i, j)) vals.push_back(u.lin.at<float>(i, j));
+      if (vals.empty()) continue;
+      const std::size_t k = std::min(vals.size() - 1, std::size_t(quantile * double(vals.size())));
+      std::nth_element(vals.begin(), vals.begin() + long(k), vals.end());
+      q[std::size_t(i)] = vals[k];
+    }
+    std::vector<float> out(std::size_t(rows), 0.0f);
+    for (int i = 0; i < rows; ++i) {
+      window.clear();
+      for (int k = std::max(0, i - half); k <= std::min(rows - 1, i + half); ++k)
+        if (q[std::size_t(k)] > 0) window.push_back(q[std::size_t(k)]);
+      if (window.empty()) continue;
+      if (mean) {
+        double sum = 0;
+        for (float v : window) sum += v;
+        out[std::size_t(i)] = float(sum / double(window.size()));
+      } else {
+        std::nth_element(window.begin(), window.begin() + long(window.size() / 2), window.end());
+        out[std::size_t(i)] = window[window.size() / 2];
+      }
+    }
+    return out;
   }
 
-  void Flow(const cv::Mat& cur_gray, const std::vector<Rigid3d>& poses, const double* state,
-            FrameMeasurements* fm) {
+  // The unrolled treads of this frame, one per wheel (computed once, shared by the correction
+  // markers and the flow, kept for the next frame's flow).
+  std::vector<Unrolled> UnrollAll(const cv::Mat& rgb, const std::vector<Rigid3d>& poses) {
     if (unroll_step.empty()) InitUnrollSteps();
-    const bool have_prev =
-        !prev_unrolled.empty() && prev_state.size() == std::size_t(rover.num_states());
-    std::vector<Rigid3d> prev_poses;
-    if (have_prev) kinematics::ForwardKinematics(rover, prev_state.data(), &prev_poses);
-    std::vector<Unrolled> cur_unrolled(wheels.size());
+    std::vector<Unrolled> out(wheels.size());
+    for (std::size_t wi = 0; wi < wheels.size(); ++wi)
+      out[wi] = Unroll(rgb, CamFromWheelZero(poses, wheels[wi]), wi);
+    return out;
+  }
+
+  void CorrectionMarkers(const std::vector<Unrolled>& treads, const std::vector<Rigid3d>& poses,
+                         FrameMeasurements* fm) const {
     for (std::size_t wi = 0; wi < wheels.size(); ++wi) {
       const WheelInfo& w = wheels[wi];
+      const Unrolled& u = treads[wi];
+      if (w.markers.empty() || !u.valid) continue;
+      const auto [dphi, dx] = unroll_step[wi];
+      // The bare tread's level per row: the 10th percentile of the row (the marker and its
+      // blurred rim cover up to ~80% of its width), then the median over +-0.1 rad (grousers,
+      // bright rows, fill under half of such a window; the lighting changes fast near the
+      // terminator, so the window stays short).
+      const std::vector<float> base = RowLevels(u, 0.1, int(0.1 / dphi), false);
+      cv::Mat bright(u.lin.size(), CV_8U, cv::Scalar(0));
+      for (int i = 0; i < u.lin.rows; ++i)
+        for (int j = 0; j < u.lin.cols; ++j)
+          if (u.seen.at<std::uint8_t>(i, j) && base[std::size_t(i)] > 0 &&
+              u.lin.at<float>(i, j) > float(opt.correction_brightness) * base[std::size_t(i)])
+            bright.at<std::uint8_t>(i, j) = 255;
+      // Close small gaps (a lighting terminator or a grouser edge across the marker).
+      cv::morphologyEx(bright, bright, cv::MORPH_CLOSE,
+                       cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
+      bright &= u.seen;
+      cv::Mat labels, stats, cents;
+      const int nlab = cv::connectedComponentsWithStats(bright, labels, stats, cents, 8);
+      const kinematics::CorrectionMarker& cm = w.markers.front();
+      // The marker's size on the grid is known: a component of another size is not all of it
+      // (cut by the arc's edge or by something in front) or not it.
+      const double expected = (cm.length / w.cyl.radius / dphi) * (cm.width / dx);
+      const Rigid3d T = CamFromWheelZero(poses, w);
+      int best = -1;
+      for (int k = 1; k < nlab; ++k) {
+        const double area = stats.at<int>(k, cv::CC_STAT_AREA);
+        if (area < 0.8 * expected || area > 1.25 * expected + 4) continue;
+        if (best < 0 || area > stats.at<int>(best, cv::CC_STAT_AREA)) best = k;
+      }
+      if (best < 0) continue;
+      const double row = cents.at<double>(best, 1), col = cents.at<double>(best, 0);
+      const double phi = Phi(u, row, wi), x = X(u, col, wi);
+      if (Facing(T, w, phi, x) < kCorrectionMarkerMinCos) continue;
+      Measurement m;
+      m.type = MeasurementType::kCorrectionMarker;
+      m.link = w.link;
+      m.link_name = rover.links[std::size_t(w.link)].name;
+      m.id = m.link_name + ":correction";
+      m.p_in_link = TreadPoint(w, cm.angle, 0);
+      if (!cam.Project(Vec3d(T * TreadPoint(w, phi, x)), &m.pixel)) continue;
+      // Centroid noise in cells (about pixels), and the same as an angle.
+      const double area = stats.at<int>(best, cv::CC_STAT_AREA);
+      const double sigma_cells = std::max(0.3, 2.0 / std::sqrt(area));
+      if (!FromPixel(cam, m.pixel, sigma_cells, &m.obs)) continue;
+      // The marker (material angle a) is seen at phi = a + sign * theta.
+      double theta = std::remainder(PhiSign(w) * (phi - cm.angle), 2 * kPi);
+      if (theta < 0) theta += 2 * kPi;
+      m.wheel_angle = theta;
+      m.wheel_angle_sigma = sigma_cells * dphi;
+      fm->measurements.push_back(m);
+    }
+  }
+
+  void Flow(const std::vector<Unrolled>& treads, const std::vector<Rigid3d>& poses,
+            const double* state, FrameMeasurements* fm) const {
+    if (prev_unrolled.size() != treads.size() ||
+        prev_state.size() != std::size_t(rover.num_states()))
+      return;
+    std::vector<Rigid3d> prev_poses;
+    kinematics::ForwardKinematics(rover, prev_state.data(), &prev_poses);
+    for (std::size_t wi = 0; wi < wheels.size(); ++wi) {
+      const WheelInfo& w = wheels[wi];
+      const Unrolled &cur = treads[wi], &prev = prev_unrolled[wi];
+      if (!cur.valid || !prev.valid) continue;
       const Rigid3d cam_from_zero = CamFromWheelZero(poses, w);
-      cur_unrolled[wi] = Unroll(cur_gray, cam_from_zero, wi);
-      const Unrolled& cur = cur_unrolled[wi];
-      if (!have_prev || !cur.valid || !prev_unrolled[wi].valid) continue;
-      const Unrolled& prev = prev_unrolled[wi];
       const Rigid3d prev_cam_from_zero = CamFromWheelZero(prev_poses, w);
-      // A material point moves along phi by the rotation (its sign from the joint axis).
-      const Vec3d axis = rover.joints[std::size_t(w.joint)].axis.normalized();
+      // The seed: a material point moves along the rows by the predicted rotation.
       const double dtheta = state[w.state] - prev_state[std::size_t(w.state)];
-      const double sign = axis[0] < 0 ? 1.0 : -1.0;  // rotation about -x raises phi
-      const double dphi_rows = sign * dtheta / unroll_step[wi].first;
+      const double row_shift = (prev.phi0 - cur.phi0 + PhiSign(w) * dtheta) / unroll_step[wi].first;
       cv::Mat mask;
       const int hw = opt.flow_window_px / 2;
       cv::erode(prev.seen, mask, cv::Mat(), cv::Point(-1, -1), hw);
       std::vector<cv::Point2f> a;
       cv::goodFeaturesToTrack(prev.img, a, opt.flow_max_features, 0.01, 3, mask, 5);
       if (a.empty()) continue;
-      const double row_shift = (prev.phi0 - cur.phi0) / unroll_step[wi].first + dphi_rows;
-      const double col_shift = 0.5 * (cur.img.cols - prev.img.cols);
       std::vector<cv::Point2f> b(a.size());
       for (std::size_t i = 0; i < a.size(); ++i)
-        b[i] = cv::Point2f(a[i].x + float(col_shift), a[i].y + float(row_shift));
+        b[i] = cv::Point2f(a[i].x, a[i].y + float(row_shift));
       const cv::Size win(opt.flow_window_px, opt.flow_window_px);
       const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
       std::vector<std::uint8_t> st, st_back;
@@ -794,13 +763,12 @@ struct Measurer::Impl {
         if (std::hypot(back[i].x - a[i].x, back[i].y - a[i].y) > opt.flow_fb_px) continue;
         // Far from the predicted motion: something that does not turn with the tread (a part
         // in front of it) or a neighbouring grouser.
-        if (std::hypot(b[i].x - a[i].x - float(col_shift), b[i].y - a[i].y - float(row_shift)) >
-            opt.flow_gate_px)
+        if (std::hypot(b[i].x - a[i].x, b[i].y - a[i].y - float(row_shift)) > opt.flow_gate_px)
           continue;
         const int bx = int(std::lround(b[i].x)), by = int(std::lround(b[i].y));
         if (bx < hw || by < hw || bx >= cur.img.cols - hw || by >= cur.img.rows - hw) continue;
         if (!cur.seen.at<std::uint8_t>(by, bx)) continue;
-        // Back to the image: both ends through their own frame's geometry.
+        // Back to the image: each end through its own frame's geometry.
         auto pixel = [&](const Rigid3d& T, const Unrolled& u, double col, double row, Vec2d* uv) {
           return cam.Project(Vec3d(T * TreadPoint(w, Phi(u, row, wi), X(u, col, wi))), uv);
         };
@@ -835,7 +803,6 @@ struct Measurer::Impl {
         fm->measurements.push_back(m);
       }
     }
-    prev_unrolled = std::move(cur_unrolled);
   }
 
   FrameMeasurements Measure(const Image& rgb_in, TimestampNs t, const double* predicted,
@@ -851,23 +818,23 @@ struct Measurer::Impl {
     fm.timestamp_ns = t;
     const cv::Mat rgb(rgb_in.height, rgb_in.width, CV_8UC3,
                       const_cast<std::uint8_t*>(rgb_in.rgb.data()));
-    cv::cvtColor(rgb, gray, cv::COLOR_RGB2GRAY);
-    // Detect tags in linear intensity: anti-aliased edges in gamma-encoded values pull the
-    // fitted lines (docs/measurements.md).
-    cv::LUT(gray, cv::Mat(1, 256, CV_8U, lin.lut8.data()), gray_lin);
     std::vector<Rigid3d> poses;
     if (predicted) kinematics::ForwardKinematics(rover, predicted, &poses);
     if (opt.tags) {
       if (!predicted || full_frame) {
-        DetectFullFrame(&fm);
+        DetectFullFrame(rgb, &fm);
       } else {
-        TrackTags(poses, &fm);
+        TrackTags(rgb, poses, &fm);
       }
     }
     if (predicted) {
       if (opt.colour) ColourMarkers(rgb, poses, &fm);
-      if (opt.correction) CorrectionMarkers(rgb, poses, &fm);
-      if (opt.flow) Flow(gray, poses, predicted, &fm);
+      if (opt.correction || opt.flow) {
+        std::vector<Unrolled> treads = UnrollAll(rgb, poses);
+        if (opt.correction) CorrectionMarkers(treads, poses, &fm);
+        if (opt.flow) Flow(treads, poses, predicted, &fm);
+        prev_unrolled = std::move(treads);
+      }
       prev_state.assign(predicted, predicted + rover.num_states());
     } else {
       prev_state.clear();

@@ -14,6 +14,7 @@
 #include "optikin/io/measurements_io.h"
 #include "optikin/io/rover_io.h"
 #include "optikin/sim/renderer.h"
+#include "sim/tag_ring.h"
 
 namespace optikin::measure {
 namespace {
@@ -101,6 +102,64 @@ TEST(Measure, FullFrameDetectionFindsEveryTagWithItsId) {
   std::printf("full-frame corners: RMS %.3f px\n", std::sqrt(sum2 / double(corners.size())));
   // Without a prediction nothing is gated: no markers, no flow.
   EXPECT_TRUE(OfType(f, MeasurementType::kColourMarker).empty());
+}
+
+// Corner error [px] of every tag corner of a TagRing frame, tracked (from the exact pose) and
+// detected in the full frame; ids not found are missing from the maps.
+struct RingErrors {
+  std::map<std::string, double> tracked, full_frame;
+};
+RingErrors MeasureRing(const kinematics::RoverModel& ring) {
+  const sim::Renderer r(ring, Rig().camera, sim::RenderOptions());
+  const Image im = r.Render(nullptr, {}, {}, 7);
+  std::map<std::string, Measurement> truth;
+  for (const auto& m : ProjectModelPoints(ring, Rig().camera, nullptr)) truth[m.id] = m;
+  RingErrors out;
+  for (const bool full : {false, true}) {
+    Measurer meas(ring, Rig().camera);
+    static const double kNoJoints = 0;  // the ring has no joints: any non-null prediction
+    const FrameMeasurements f = meas.Measure(im, 0, full ? nullptr : &kNoJoints);
+    for (const Measurement* m : OfType(f, MeasurementType::kTagCorner)) {
+      EXPECT_TRUE(truth.count(m->id)) << m->id;
+      if (truth.count(m->id))
+        (full ? out.full_frame : out.tracked)[m->id] = PixelError(*m, truth.at(m->id));
+    }
+  }
+  return out;
+}
+
+TEST(Measure, TagsFromZeroToEightyFiveDegreesOffAxisTrackedToATenthOfAPixel) {
+  const std::vector<double> angles = {0, 20, 40, 60, 70, 80, 85};
+  const RingErrors e = MeasureRing(testing_scenes::TagRing(angles));
+  EXPECT_EQ(e.tracked.size(), 4 * angles.size()) << "every corner of every tag tracked";
+  double s2 = 0, f2 = 0;
+  for (const auto& [id, err] : e.tracked) s2 += err * err;
+  for (const auto& [id, err] : e.full_frame) f2 += err * err;
+  const double rms = std::sqrt(s2 / double(e.tracked.size()));
+  std::printf("0-85 deg: tracked RMS %.3f px (%zu corners), full frame RMS %.3f px (%zu)\n", rms,
+              e.tracked.size(),
+              std::sqrt(f2 / double(std::max<std::size_t>(1, e.full_frame.size()))),
+              e.full_frame.size());
+  EXPECT_LT(rms, 0.15);
+}
+
+TEST(Measure, TagsOutOfViewFacingAwayOrHiddenAreNotReported) {
+  // Tag 0 at 40 deg: in view. Tag 1 at 100 deg: beyond the 190 deg lens. Tag 2 faces away.
+  // Tag 3 at 30 deg with a box between it and the camera.
+  kinematics::RoverModel ring = testing_scenes::TagRing({40, 100, 60, 30});
+  auto& mount = ring.links[0];
+  mount.tags[2].link_from_tag.R =
+      mount.tags[2].link_from_tag.R * kinematics::RotationAboutAxis(Vec3d::UnitX(), kPi);
+  kinematics::Box blocker;
+  blocker.link_from_box.t = 0.6 * mount.tags[3].link_from_tag.t;
+  blocker.size = Vec3d(0.12, 0.12, 0.12);
+  mount.boxes.push_back(blocker);
+  ASSERT_EQ(ring.Finalize(), "");
+  const RingErrors e = MeasureRing(ring);
+  for (const auto* set : {&e.tracked, &e.full_frame}) {
+    for (const auto& [id, err] : *set) EXPECT_EQ(id.substr(0, 2), "0:") << id;
+    EXPECT_EQ(set->size(), 4u);
+  }
 }
 
 TEST(Measure, ColourMarkersLandOnTheirCentres) {

@@ -12,6 +12,7 @@
 #include <set>
 
 #include "optikin/io/rover_io.h"
+#include "sim/tag_ring.h"
 
 namespace optikin::sim {
 namespace {
@@ -154,45 +155,10 @@ TEST(Renderer, TagCornersLandWhereTheModelsProjectThem) {
   }
 }
 
-// A mount-only rover holding tags at given angles off the camera axis, facing the camera.
-kinematics::RoverModel TagRing(const std::vector<double>& angles_deg) {
-  kinematics::RoverModel m;
-  m.name = "tag_ring";
-  m.cam_from_mount.R = kinematics::RotationAboutAxis(Vec3d::UnitX(), kPi);
-  kinematics::Link mount;
-  mount.name = "mount";
-  for (std::size_t i = 0; i < angles_deg.size(); ++i) {
-    const double a = DegToRad(angles_deg[i]);
-    const double az = DegToRad(40.0 * double(i));
-    // Direction in the camera frame, then in the mount frame (camera looks down -z).
-    const Vec3d d_cam(std::sin(a) * std::cos(az), std::sin(a) * std::sin(az), std::cos(a));
-    const Vec3d d = m.cam_from_mount.R.transpose() * d_cam;
-    kinematics::AprilTagMarker t;
-    t.id = int(i);
-    t.size = 0.06;
-    t.link_from_tag.t = 0.45 * d;
-    const Vec3d z = -d;  // face the camera
-    const Vec3d x = z.cross(Vec3d::UnitZ()).norm() > 1e-6
-                        ? Vec3d(Vec3d::UnitZ().cross(z).normalized())
-                        : Vec3d::UnitX();
-    t.link_from_tag.R << x, z.cross(x), z;
-    mount.tags.push_back(t);
-    kinematics::Box plate;  // white plate behind the tag
-    plate.link_from_box = t.link_from_tag;
-    plate.link_from_box.t -= 0.004 * z;
-    plate.size = Vec3d(0.09, 0.09, 0.006);
-    plate.rgb = {0.9, 0.9, 0.9};
-    mount.boxes.push_back(plate);
-  }
-  m.links.push_back(mount);
-  EXPECT_EQ(m.Finalize(), "");
-  return m;
-}
-
 TEST(Renderer, TagsFromZeroToEightyFiveDegreesOffAxisAreDetected) {
   const io::RoverSetup s = io::ReadRoverSetup(kRover);
   const std::vector<double> angles = {0, 20, 40, 60, 70, 80, 85};
-  const kinematics::RoverModel ring = TagRing(angles);
+  const kinematics::RoverModel ring = testing_scenes::TagRing(angles);
   RenderOptions o;  // default realism: noise, shadows, supersampling
   const Renderer r(ring, s.camera, o);
   const Image im = r.Render(nullptr, {}, {}, 3);

@@ -11,3 +11,8 @@ add_executable(optikin_render_bench render_bench.cc)
 target_link_libraries(optikin_render_bench PRIVATE optikin::optikin benchmark::benchmark)
 target_compile_definitions(optikin_render_bench PRIVATE OPTIKIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 optikin_target_defaults(optikin_render_bench)
+
+add_executable(optikin_measure_bench measure_bench.cc)
+target_link_libraries(optikin_measure_bench PRIVATE optikin::optikin benchmark::benchmark)
+target_compile_definitions(optikin_measure_bench PRIVATE OPTIKIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+optikin_target_defaults(optikin_measure_bench)

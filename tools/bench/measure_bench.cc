@@ -1,0 +1,122 @@
+// The image layer's speed and accuracy on rendered 1280 x 1024 frames of the default rover
+// (`short` trajectory, default realism), one thread:
+//
+//   build/tools/bench/optikin_measure_bench --benchmark_min_time=1
+//
+// Tag tracking (locally rectified views) runs beside full-frame libapriltag detection
+// (quad_decimate 2) on the same frames; the accuracy counters are corner errors against the
+// exact projections [px].
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <map>
+
+#include "optikin/io/rover_io.h"
+#include "optikin/measure/measurer.h"
+#include "optikin/sim/renderer.h"
+#include "optikin/sim/trajectory.h"
+
+namespace optikin::measure {
+namespace {
+
+struct Frames {
+  io::RoverSetup setup;
+  std::vector<Image> images;
+  std::vector<std::vector<double>> states;
+};
+
+const Frames& Rendered() {
+  static const Frames f = [] {
+    Frames out{io::ReadRoverSetup(std::string(OPTIKIN_SOURCE_DIR) + "/calib/rover.yaml"), {}, {}};
+    const sim::Renderer r(out.setup.rover, out.setup.camera, sim::RenderOptions());
+    const sim::Trajectory traj(out.setup.rover, sim::PresetOptions("short", 1));
+    for (int k = 0; k < 12; ++k) {
+      const double t = 2.0 + k / 15.0;
+      out.states.push_back(traj.StateAt(t));
+      out.images.push_back(
+          r.Render(out.states.back().data(), traj.GroundAt(t), {}, std::uint64_t(k)));
+    }
+    return out;
+  }();
+  return f;
+}
+
+// Runs the measurer over the frames in order; counts measurements of `type` and, for tag
+// corners, their squared pixel errors against the truth.
+void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, MeasurementType type) {
+  const Frames& f = Rendered();
+  Measurer meas(f.setup.rover, f.setup.camera, o);
+  std::size_t k = 0, count = 0, frames = 0;
+  double err2 = 0, nees = 0;
+  std::size_t nerr = 0;
+  for (auto _ : state) {
+    const std::size_t i = k++ % f.images.size();
+    if (i == 0) meas.Reset();
+    const FrameMeasurements fm =
+        meas.Measure(f.images[i], TimestampNs(i), predicted ? f.states[i].data() : nullptr);
+    state.PauseTiming();
+    ++frames;
+    std::map<std::string, Measurement> truth;
+    for (const auto& m : ProjectModelPoints(f.setup.rover, f.setup.camera, f.states[i].data()))
+      truth[m.id] = m;
+    for (const auto& m : fm.measurements) {
+      if (m.type != type) continue;
+      ++count;
+      if (type != MeasurementType::kTagCorner || !truth.count(m.id)) continue;
+      Vec2d uv;
+      f.setup.camera.Project(m.obs.bearing, &uv);
+      err2 += (uv - truth.at(m.id).pixel).squaredNorm();
+      const Vec2d d = camera::TangentError(m.obs.tangent_basis, truth.at(m.id).obs.bearing);
+      nees += d.dot(m.obs.cov_tangent.inverse() * d) / 2;
+      ++nerr;
+    }
+    state.ResumeTiming();
+  }
+  state.counters["ms_per_frame"] = benchmark::Counter(
+      double(state.iterations()), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["per_frame"] = double(count) / double(std::max<std::size_t>(1, frames));
+  if (nerr > 0) {
+    state.counters["rms_px"] = std::sqrt(err2 / double(nerr));
+    state.counters["nees_per_dof"] = nees / double(nerr);
+  }
+}
+
+MeasureOptions Only(bool tags, bool colour, bool correction, bool flow) {
+  MeasureOptions o;
+  o.tags = tags;
+  o.colour = colour;
+  o.correction = correction;
+  o.flow = flow;
+  return o;
+}
+
+void BM_TagsTracked(benchmark::State& s) {
+  Run(s, Only(true, false, false, false), true, MeasurementType::kTagCorner);
+}
+void BM_TagsFullFrameDecimate2(benchmark::State& s) {
+  Run(s, Only(true, false, false, false), false, MeasurementType::kTagCorner);
+}
+void BM_ColourMarkers(benchmark::State& s) {
+  Run(s, Only(false, true, false, false), true, MeasurementType::kColourMarker);
+}
+void BM_CorrectionMarkers(benchmark::State& s) {
+  Run(s, Only(false, false, true, false), true, MeasurementType::kCorrectionMarker);
+}
+void BM_WheelFlowFourWheels(benchmark::State& s) {
+  Run(s, Only(false, false, false, true), true, MeasurementType::kFlow);
+}
+void BM_AllMeasurements(benchmark::State& s) {
+  Run(s, MeasureOptions(), true, MeasurementType::kTagCorner);
+}
+
+BENCHMARK(BM_TagsTracked)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TagsFullFrameDecimate2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ColourMarkers)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CorrectionMarkers)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WheelFlowFourWheels)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_AllMeasurements)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace optikin::measure
+
+BENCHMARK_MAIN();
