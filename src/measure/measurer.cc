@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <map>
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
@@ -126,6 +127,7 @@ struct Measurer::Impl {
           wheels.push_back(w);
       }
     }
+    if (opt.opencv_threads >= 0) cv::setNumThreads(opt.opencv_threads);
     family = tag36h11_create();
     detector = apriltag_detector_create();
     apriltag_detector_add_family(detector, family);
@@ -528,6 +530,7 @@ struct Measurer::Impl {
   };
   std::vector<Unrolled> prev_unrolled;                 // per wheel, from the previous frame
   std::vector<std::pair<double, double>> unroll_step;  // per wheel: dphi [rad], dx [m]
+  std::vector<int> unroll_rows;                        // per wheel: rows of its grid
 
   // The grid steps, fixed per wheel (from the nominal pose) so that frames share one scale:
   // about one image pixel per cell.
@@ -536,9 +539,15 @@ struct Measurer::Impl {
     std::vector<Rigid3d> poses;
     kinematics::ForwardKinematics(rover, zero.data(), &poses);
     for (const WheelInfo& w : wheels) {
-      const Vec3d c = CamFromWheelZero(poses, w).t;
-      const double px_per_m = std::max(PixelsPerRadian(c.normalized()), 1.0) / c.norm();
-      unroll_step.push_back({1.0 / (px_per_m * w.cyl.radius), 1.0 / px_per_m});
+      const Rigid3d T = CamFromWheelZero(poses, w);
+      const double px_per_m = std::max(PixelsPerRadian(T.t.normalized()), 1.0) / T.t.norm();
+      const double dphi = 1.0 / (px_per_m * w.cyl.radius);
+      unroll_step.push_back({dphi, 1.0 / px_per_m});
+      // Rows: the arc facing the camera at the nominal pose, with a third more for other
+      // poses, at most half a turn.
+      int facing = 0;
+      for (int k = 0; k < 360; ++k) facing += Facing(T, w, 2 * kPi * k / 360, 0) > 0.15;
+      unroll_rows.push_back(int(std::ceil(std::min(kPi, 1.35 * 2 * kPi * facing / 360) / dphi)));
     }
   }
 
@@ -580,10 +589,11 @@ struct Measurer::Impl {
       if (facing[std::size_t(k)] && !facing[std::size_t((k + ns - 1) % ns)]) start = k;
     }
     if (start < 0 || count < 4) return u;
-    u.phi0 = std::floor(2 * kPi * start / ns / dphi) * dphi;  // on the wheel's fixed grid
-    // Every frame's grid has the same size (Lucas-Kanade needs it): half a turn, which holds
-    // any arc that faces the camera.
-    const int rows = int(std::ceil(kPi / dphi)) + 2;
+    // Every frame's grid has the same size (Lucas-Kanade needs it), centred on the arc that
+    // faces the camera, on the wheel's fixed grid of angles.
+    const int rows = unroll_rows[wi];
+    const double mid = 2 * kPi * (start + 0.5 * count) / ns;
+    u.phi0 = std::floor((mid - 0.5 * rows * dphi) / dphi) * dphi;
     const int cols = std::max(1, int(std::floor(w.cyl.width / dx)));
     u.lin = cv::Mat(rows, cols, CV_32F, cv::Scalar(0));  // for X()
     cv::Mat mx, my;
@@ -594,12 +604,25 @@ struct Measurer::Impl {
         },
         &mx, &my);
     u.seen = cv::Mat(rows, cols, CV_8U, cv::Scalar(0));
-    for (int i = 0; i < rows; ++i)
+    // Facing, per cell: with p = p0 + x a (a the wheel axis), n.(-p) = -n.p0 (n is normal to
+    // a) and |p|^2 = |p0|^2 + 2 x a.p0 + x^2.
+    const Vec3d axis_x = cam_from_zero.R.col(0);
+    const float w_max = float(cam.width() - 0.5), h_max = float(cam.height() - 0.5);
+    for (int i = 0; i < rows; ++i) {
+      const double phi = Phi(u, i, wi);
+      const Vec3d n = cam_from_zero.R * Vec3d(0, std::sin(phi), std::cos(phi));
+      const Vec3d p0 = cam_from_zero * TreadPoint(w, phi, 0);
+      const double toward = -n.dot(p0), p0sq = p0.squaredNorm(), ap0 = axis_x.dot(p0);
+      if (!(toward > 0)) continue;
+      const float* rx = mx.ptr<float>(i);
+      const float* ry = my.ptr<float>(i);
+      std::uint8_t* out = u.seen.ptr<std::uint8_t>(i);
       for (int j = 0; j < cols; ++j) {
-        const Vec2d uv(mx.at<float>(i, j), my.at<float>(i, j));
-        if (Facing(cam_from_zero, w, Phi(u, i, wi), X(u, j, wi)) > 0.15 && cam.InImage(uv))
-          u.seen.at<std::uint8_t>(i, j) = 255;
+        const double x = X(u, j, wi);
+        if (toward * toward <= 0.0225 * (p0sq + 2 * x * ap0 + x * x)) continue;  // cos <= 0.15
+        if (rx[j] >= -0.5f && ry[j] >= -0.5f && rx[j] < w_max && ry[j] < h_max) out[j] = 255;
       }
+    }
     const cv::Mat raw = Resample(rgb, mx, my, false);
     for (int i = 0; i < rows; ++i)
       for (int j = 0; j < cols; ++j)
@@ -739,9 +762,22 @@ struct Measurer::Impl {
       // The seed: a material point moves along the rows by the predicted rotation.
       const double dtheta = state[w.state] - prev_state[std::size_t(w.state)];
       const double row_shift = (prev.phi0 - cur.phi0 + PhiSign(w) * dtheta) / unroll_step[wi].first;
-      cv::Mat mask;
+      // Features only where the window is seen now and, moved by the predicted rotation, will
+      // still be seen in this frame.
+      cv::Mat mask, cur_inner;
       const int hw = opt.flow_window_px / 2;
       cv::erode(prev.seen, mask, cv::Mat(), cv::Point(-1, -1), hw);
+      cv::erode(cur.seen, cur_inner, cv::Mat(), cv::Point(-1, -1), hw);
+      const int shift = int(std::lround(row_shift));
+      for (int i = 0; i < mask.rows; ++i) {
+        const int j = i + shift;
+        if (j < 0 || j >= cur_inner.rows) {
+          mask.row(i).setTo(0);
+        } else {
+          cv::Mat row = mask.row(i);
+          row &= cur_inner.row(j);
+        }
+      }
       std::vector<cv::Point2f> a;
       cv::goodFeaturesToTrack(prev.img, a, opt.flow_max_features, 0.01, 3, mask, 5);
       if (a.empty()) continue;
@@ -749,7 +785,7 @@ struct Measurer::Impl {
       for (std::size_t i = 0; i < a.size(); ++i)
         b[i] = cv::Point2f(a[i].x, a[i].y + float(row_shift));
       const cv::Size win(opt.flow_window_px, opt.flow_window_px);
-      const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
+      const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 10, 0.02);
       std::vector<std::uint8_t> st, st_back;
       std::vector<float> err, err_back;
       cv::calcOpticalFlowPyrLK(prev.img, cur.img, a, b, st, err, win, opt.flow_levels, term,
@@ -778,12 +814,20 @@ struct Measurer::Impl {
           continue;
         // Covariance: image noise over the window's structure tensor, in grid cells, then
         // through the grid-to-image Jacobian.
-        const cv::Rect rw(bx - hw, by - hw, 2 * hw + 1, 2 * hw + 1);
-        cv::Mat gx, gy;
-        cv::Sobel(cur.img(rw), gx, CV_32F, 1, 0, 3, 1.0 / 8);
-        cv::Sobel(cur.img(rw), gy, CV_32F, 0, 1, 3, 1.0 / 8);
-        Mat2d G;
-        G << gx.dot(gx), gx.dot(gy), gx.dot(gy), gy.dot(gy);
+        Mat2d G = Mat2d::Zero();  // central differences over the window
+        for (int y = by - hw + 1; y < by + hw; ++y) {
+          const std::uint8_t* row = cur.img.ptr<std::uint8_t>(y);
+          const std::uint8_t *up = cur.img.ptr<std::uint8_t>(y - 1),
+                             *down = cur.img.ptr<std::uint8_t>(y + 1);
+          for (int x = bx - hw + 1; x < bx + hw; ++x) {
+            const double ix = 0.5 * (double(row[x + 1]) - double(row[x - 1]));
+            const double iy = 0.5 * (double(down[x]) - double(up[x]));
+            G(0, 0) += ix * ix;
+            G(0, 1) += ix * iy;
+            G(1, 1) += iy * iy;
+          }
+        }
+        G(1, 0) = G(0, 1);
         if (!(G.determinant() > 1e-6)) continue;
         const double noise = std::max(1.5, 1.25 * double(err[i]));  // [DN]
         const Mat2d cov_cell = noise * noise * G.inverse() + 0.05 * 0.05 * Mat2d::Identity();

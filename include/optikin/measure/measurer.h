@@ -32,12 +32,16 @@ struct MeasureOptions {
   // Correction markers.
   double correction_brightness = 2.0;  // marker brightness over the tread's median
   // Wheel flow.
-  int flow_max_features = 100;  // per wheel
-  int flow_window_px = 15;
-  int flow_levels = 2;
+  int flow_max_features = 80;  // per wheel
+  int flow_window_px = 11;
+  int flow_levels = 1;
   double flow_fb_px = 0.5;    // forward-backward consistency [unrolled tread cells, ~px]
   double flow_gate_px = 8.0;  // largest departure from the predicted motion [cells]
   bool tags = true, colour = true, correction = true, flow = true;
+  // OpenCV's own thread pool: this layer works on small regions, where handing each call to a
+  // pool costs more than it gains (parallelism belongs one level up: a frame per thread). The
+  // Measurer sets cv::setNumThreads to this (process-wide); -1 leaves OpenCV's setting alone.
+  int opencv_threads = 1;
 };
 
 class Measurer {
