@@ -522,9 +522,10 @@ struct Measurer::Impl {
   // (it is not in the image, where the curved tread foreshortens and turns a window as it
   // rotates), and a correction marker is an upright rectangle of known size.
   struct Unrolled {
-    cv::Mat lin;   // CV_32F linear intensity of each cell
-    cv::Mat img;   // CV_8U, the lighting divided out (for the flow)
-    cv::Mat seen;  // CV_8U, 255 where the cell faces the camera inside the image
+    cv::Mat lin;                   // CV_32F linear intensity of each cell
+    cv::Mat img;                   // CV_8U, the lighting divided out (for the flow)
+    cv::Mat seen;                  // CV_8U, 255 where the cell faces the camera inside the image
+    std::vector<cv::Mat> pyramid;  // of img, with derivatives, for Lucas-Kanade
     double phi0 = 0;
     bool valid = false;
   };
@@ -540,9 +541,10 @@ struct Measurer::Impl {
     kinematics::ForwardKinematics(rover, zero.data(), &poses);
     for (const WheelInfo& w : wheels) {
       const Rigid3d T = CamFromWheelZero(poses, w);
-      const double px_per_m = std::max(PixelsPerRadian(T.t.normalized()), 1.0) / T.t.norm();
-      const double dphi = 1.0 / (px_per_m * w.cyl.radius);
-      unroll_step.push_back({dphi, 1.0 / px_per_m});
+      const double cells_per_m =
+          std::max(PixelsPerRadian(T.t.normalized()), 1.0) / T.t.norm() / opt.tread_px_per_cell;
+      const double dphi = 1.0 / (cells_per_m * w.cyl.radius);
+      unroll_step.push_back({dphi, 1.0 / cells_per_m});
       // Rows: the arc facing the camera at the nominal pose, with a third more for other
       // poses, at most half a turn.
       int facing = 0;
@@ -631,7 +633,7 @@ struct Measurer::Impl {
     // Lighting depends on the row (the tread's normal) and turns with the wheel: divide it out
     // by each row's median smoothed over +-0.2 rad, so a material point keeps its brightness as
     // it moves along the rows.
-    const std::vector<float> level = RowLevels(u, 0.5, int(0.2 / dphi), true);
+    const std::vector<float> level = RowLevels(u, -1, int(0.2 / dphi), true);
     u.img = cv::Mat(rows, cols, CV_8U, cv::Scalar(0));
     for (int i = 0; i < rows; ++i) {
       if (!(level[std::size_t(i)] > 0)) continue;
@@ -645,12 +647,22 @@ struct Measurer::Impl {
     return u;
   }
 
-  // Per row: the `quantile` of its seen cells, then over rows i +- half the mean (`mean`) or the
-  // median of those.
+  // Per row: the `quantile` of its seen cells (their mean for a negative quantile), then over
+  // rows i +- half the mean (`mean`) or the median of those.
   std::vector<float> RowLevels(const Unrolled& u, double quantile, int half, bool mean) const {
     const int rows = u.lin.rows;
     std::vector<float> q(std::size_t(rows), 0.0f), vals, window;
     for (int i = 0; i < rows; ++i) {
+      if (quantile < 0) {  // the row's mean
+        double sum = 0;
+        int n = 0;
+        const float* l = u.lin.ptr<float>(i);
+        const std::uint8_t* seen = u.seen.ptr<std::uint8_t>(i);
+        for (int j = 0; j < u.lin.cols; ++j)
+          if (seen[j]) sum += l[j], ++n;
+        q[std::size_t(i)] = n > 0 ? float(sum / n) : 0.0f;
+        continue;
+      }
       vals.clear();
       for (int j = 0; j < u.lin.cols; ++j)
         if (u.seen.at<std::uint8_t>(i, j)) vals.push_back(u.lin.at<float>(i, j));
@@ -682,8 +694,13 @@ struct Measurer::Impl {
   std::vector<Unrolled> UnrollAll(const cv::Mat& rgb, const std::vector<Rigid3d>& poses) {
     if (unroll_step.empty()) InitUnrollSteps();
     std::vector<Unrolled> out(wheels.size());
-    for (std::size_t wi = 0; wi < wheels.size(); ++wi)
+    for (std::size_t wi = 0; wi < wheels.size(); ++wi) {
       out[wi] = Unroll(rgb, CamFromWheelZero(poses, wheels[wi]), wi);
+      if (opt.flow && out[wi].valid)  // built once, used against the previous and next frame
+        cv::buildOpticalFlowPyramid(out[wi].img, out[wi].pyramid,
+                                    cv::Size(opt.flow_window_px, opt.flow_window_px),
+                                    opt.flow_levels);
+    }
     return out;
   }
 
@@ -756,7 +773,7 @@ struct Measurer::Impl {
     for (std::size_t wi = 0; wi < wheels.size(); ++wi) {
       const WheelInfo& w = wheels[wi];
       const Unrolled &cur = treads[wi], &prev = prev_unrolled[wi];
-      if (!cur.valid || !prev.valid) continue;
+      if (!cur.valid || !prev.valid || cur.pyramid.empty() || prev.pyramid.empty()) continue;
       const Rigid3d cam_from_zero = CamFromWheelZero(poses, w);
       const Rigid3d prev_cam_from_zero = CamFromWheelZero(prev_poses, w);
       // The seed: a material point moves along the rows by the predicted rotation.
@@ -766,8 +783,10 @@ struct Measurer::Impl {
       // still be seen in this frame.
       cv::Mat mask, cur_inner;
       const int hw = opt.flow_window_px / 2;
-      cv::erode(prev.seen, mask, cv::Mat(), cv::Point(-1, -1), hw);
-      cv::erode(cur.seen, cur_inner, cv::Mat(), cv::Point(-1, -1), hw);
+      const cv::Mat box =
+          cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * hw + 1, 2 * hw + 1));
+      cv::erode(prev.seen, mask, box);
+      cv::erode(cur.seen, cur_inner, box);
       const int shift = int(std::lround(row_shift));
       for (int i = 0; i < mask.rows; ++i) {
         const int j = i + shift;
@@ -778,21 +797,25 @@ struct Measurer::Impl {
           row &= cur_inner.row(j);
         }
       }
+      // Corners only inside the mask's bounding box (cornerMinEigenVal runs over all it is given).
+      const cv::Rect area = cv::boundingRect(mask);
+      if (area.width < 3 || area.height < 3) continue;
       std::vector<cv::Point2f> a;
-      cv::goodFeaturesToTrack(prev.img, a, opt.flow_max_features, 0.01, 3, mask, 5);
+      cv::goodFeaturesToTrack(prev.img(area), a, opt.flow_max_features, 0.01, 3, mask(area), 5);
       if (a.empty()) continue;
+      for (cv::Point2f& p : a) p += cv::Point2f(float(area.x), float(area.y));
       std::vector<cv::Point2f> b(a.size());
       for (std::size_t i = 0; i < a.size(); ++i)
         b[i] = cv::Point2f(a[i].x, a[i].y + float(row_shift));
       const cv::Size win(opt.flow_window_px, opt.flow_window_px);
-      const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 10, 0.02);
+      const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 8, 0.02);
       std::vector<std::uint8_t> st, st_back;
       std::vector<float> err, err_back;
-      cv::calcOpticalFlowPyrLK(prev.img, cur.img, a, b, st, err, win, opt.flow_levels, term,
+      cv::calcOpticalFlowPyrLK(prev.pyramid, cur.pyramid, a, b, st, err, win, opt.flow_levels, term,
                                cv::OPTFLOW_USE_INITIAL_FLOW);
       std::vector<cv::Point2f> back = a;
-      cv::calcOpticalFlowPyrLK(cur.img, prev.img, b, back, st_back, err_back, win, opt.flow_levels,
-                               term, cv::OPTFLOW_USE_INITIAL_FLOW);
+      cv::calcOpticalFlowPyrLK(cur.pyramid, prev.pyramid, b, back, st_back, err_back, win,
+                               opt.flow_levels, term, cv::OPTFLOW_USE_INITIAL_FLOW);
       int track = 0;
       for (std::size_t i = 0; i < a.size(); ++i) {
         if (!st[i] || !st_back[i]) continue;

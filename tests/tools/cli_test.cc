@@ -75,6 +75,41 @@ TEST(Cli, SynthWritesALogAndRefusesToOverwriteIt) {
   std::filesystem::remove_all(out);
 }
 
+int CountLines(const std::filesystem::path& path) {
+  FILE* f = std::fopen(path.c_str(), "r");
+  if (!f) return -1;
+  int n = 0;
+  for (int c; (c = std::fgetc(f)) != EOF;) n += c == '\n';
+  std::fclose(f);
+  return n;
+}
+
+TEST(Cli, MeasureWritesOneLinePerFrameAndSkipsACorruptFrame) {
+  const auto log =
+      std::filesystem::temp_directory_path() / ("optikin_cli_measure_" + std::to_string(getpid()));
+  const auto out = log.string() + "_out";
+  std::filesystem::remove_all(log);
+  std::filesystem::remove_all(out);
+  Result r = RunOptikin("synth --preset short --duration 0.6 --fps 5 --out " + log.string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = RunOptikin("measure " + log.string() + " --out " + out);
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("3 frames (0 skipped): 48 tag corners"), std::string::npos) << r.out;
+  EXPECT_EQ(CountLines(std::filesystem::path(out) / "measurements.jsonl"), 3);
+  EXPECT_FALSE(std::filesystem::exists(std::filesystem::path(out) / "measurements.jsonl.partial"));
+  // A frame cut short on disk is skipped and named; the others are measured.
+  std::filesystem::resize_file(log / "cam0" / "data" / "200000000.png", 100);
+  r = RunOptikin("measure " + log.string() + " --out " + out + " --predict none");
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("skipped frame 200000000"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("3 frames (1 skipped)"), std::string::npos) << r.out;
+  EXPECT_EQ(CountLines(std::filesystem::path(out) / "measurements.jsonl"), 2);
+  r = RunOptikin("measure " + log.string() + " --out " + out + " --predict sometimes");
+  EXPECT_EQ(r.code, 2) << r.out;
+  std::filesystem::remove_all(log);
+  std::filesystem::remove_all(out);
+}
+
 TEST(Cli, ErrorsHaveDocumentedExitCodes) {
   Result r = RunOptikin("camera info /nonexistent.yaml");
   EXPECT_EQ(r.code, 5) << r.out;  // io

@@ -31,6 +31,8 @@ struct MeasureOptions {
   double shadow_ratio = 1.5;        // brightness ratio (p90/p10) inside a marker: half shadow
   // Correction markers.
   double correction_brightness = 2.0;  // marker brightness over the tread's median
+  // The unrolled tread (correction markers and flow): image pixels per grid cell.
+  double tread_px_per_cell = 1.0;  // 1.5: flow 2.1 ms instead of 3.2, residuals ~2x
   // Wheel flow.
   int flow_max_features = 80;  // per wheel
   int flow_window_px = 11;
