@@ -292,11 +292,13 @@ struct Measurer::Impl {
       v.R << x, z.cross(x), z;
       v.f = std::max(1.0, PixelsPerRadian(z));
       double half = 0;  // half-extent of the tag's outer (white) border in the view's plane
+      bool in_front = true;
       for (const Vec3d& c : TagCorners(t.size * 10.0 / 8.0)) {
         const Vec3d p = v.R.transpose() * (cam_from_tag * c);
-        if (!(p.z() > 0)) return;
-        half = std::max({half, std::abs(p.x() / p.z()), std::abs(p.y() / p.z())});
+        in_front = in_front && p.z() > 0;
+        if (in_front) half = std::max({half, std::abs(p.x() / p.z()), std::abs(p.y() / p.z())});
       }
+      if (!in_front) continue;  // a tag spanning half the sphere: no pinhole view holds it
       v.n = std::clamp(int(std::ceil(2 * (1 + opt.tag_view_margin) * half * v.f)) + 8, 24, 400);
       v.c = 0.5 * (v.n - 1);
       cv::Mat mx, my;
@@ -463,12 +465,15 @@ struct Measurer::Impl {
         cv::dilate(core, grown, cv::Mat(), cv::Point(-1, -1), 2);
         cv::dilate(core, ring, cv::Mat(), cv::Point(-1, -1), 4);
         ring = ring & ~grown;
+        // The marker's colour from its interior (from all of it when too small to have one),
+        // the surroundings' from the ring.
+        const cv::Mat& interior = cv::countNonZero(inner) > 0 ? inner : core;
         Vec3d mcol = Vec3d::Zero(), bg = Vec3d::Zero();
         int nm = 0, nbg = 0;
         for (int y = 0; y < box.height; ++y)
           for (int x = 0; x < box.width; ++x) {
             const Vec3d& L = linrgb[std::size_t(y * box.width + x)];
-            if (inner.at<std::uint8_t>(y, x)) {
+            if (interior.at<std::uint8_t>(y, x)) {
               mcol += L;
               ++nm;
             }
@@ -477,10 +482,13 @@ struct Measurer::Impl {
               ++nbg;
             }
           }
-        if (nm == 0) mcol = Vec3d(mk.rgb[0], mk.rgb[1], mk.rgb[2]) * 0.5, nm = 1;
-        mcol /= nm;
+        mcol /= std::max(nm, 1);  // core has >= 3 pixels
         if (nbg > 0) bg /= nbg;
         const Vec3d span = mcol - bg;
+        if (!(span.squaredNorm() > 1e-9)) {  // no contrast with the surroundings to weigh by
+          ++fm->markers_dropped;
+          continue;
+        }
         double sw = 0, su = 0, sv = 0;
         for (int y = 0; y < box.height; ++y)
           for (int x = 0; x < box.width; ++x) {
@@ -492,7 +500,7 @@ struct Measurer::Impl {
             su += a * (box.x + x);
             sv += a * (box.y + y);
           }
-        if (sw <= 0) continue;
+        if (!(sw > 0)) continue;
         const Vec2d uv(su / sw, sv / sw);
         Measurement m;
         m.type = MeasurementType::kColourMarker;
