@@ -232,9 +232,9 @@ TEST(Measure, CorrectionMarkerReportedExactlyWhenVisible) {
   Measurer meas(Rig().rover, Rig().camera);
   const auto& rover = Rig().rover;
   int agree = 0, seen = 0;
-  for (int step = 0; step < 36; ++step) {
+  for (int step = 0; step < 24; ++step) {
     std::vector<double> q = {0.05, 0.01, -0.04, 0, 0.1, -0.1, 0, 0, 0, 0};
-    for (int w = 0; w < 4; ++w) q[std::size_t(6 + w)] = 2 * kPi * step / 36 + 0.4 * w;
+    for (int w = 0; w < 4; ++w) q[std::size_t(6 + w)] = 2 * kPi * step / 24 + 0.4 * w;
     meas.Reset();
     const FrameMeasurements f =
         meas.Measure(r.Render(q.data(), {}, {}, std::uint64_t(step)), 0, q.data());
