@@ -227,22 +227,31 @@ struct Measurer::Impl {
       }
     mx->create(rows, cols, CV_32F);
     my->create(rows, cols, CV_32F);
+    std::vector<float> ru(static_cast<std::size_t>(gc)), rv(static_cast<std::size_t>(gc));  // row y
+    std::vector<char> rok(static_cast<std::size_t>(gc));
     for (int y = 0; y < rows; ++y) {
       const int gy = y / kGridStep;
-      const double fy = double(y - gy * kGridStep) / kGridStep;
+      const float fy = float(y - gy * kGridStep) / kGridStep;
+      for (int gx = 0; gx < gc; ++gx) {
+        const std::size_t k = std::size_t(gy * gc + gx), k2 = k + std::size_t(gc);
+        rok[std::size_t(gx)] = ok[k] && ok[k2];
+        ru[std::size_t(gx)] = float((1 - fy) * node[k][0] + fy * node[k2][0]);
+        rv[std::size_t(gx)] = float((1 - fy) * node[k][1] + fy * node[k2][1]);
+      }
+      float* ou = mx->ptr<float>(y);
+      float* ov = my->ptr<float>(y);
       for (int x = 0; x < cols; ++x) {
-        const int gx = x / kGridStep;
-        const double fx = double(x - gx * kGridStep) / kGridStep;
-        const std::size_t k = std::size_t(gy * gc + gx);
-        Vec2d uv;
-        if (ok[k] && ok[k + 1] && ok[k + std::size_t(gc)] && ok[k + std::size_t(gc) + 1]) {
-          uv = (1 - fy) * ((1 - fx) * node[k] + fx * node[k + 1]) +
-               fy * ((1 - fx) * node[k + std::size_t(gc)] + fx * node[k + std::size_t(gc) + 1]);
-        } else if (!cam.Project(Vec3d(point(double(x), double(y))), &uv)) {
-          uv = Vec2d(-10, -10);
+        const std::size_t gx = std::size_t(x / kGridStep);
+        const float fx = float(x - int(gx) * kGridStep) / kGridStep;
+        if (rok[gx] && rok[gx + 1]) {
+          ou[x] = ru[gx] + fx * (ru[gx + 1] - ru[gx]);
+          ov[x] = rv[gx] + fx * (rv[gx + 1] - rv[gx]);
+          continue;
         }
-        mx->at<float>(y, x) = float(uv[0]);
-        my->at<float>(y, x) = float(uv[1]);
+        Vec2d uv;
+        if (!cam.Project(Vec3d(point(double(x), double(y))), &uv)) uv = Vec2d(-10, -10);
+        ou[x] = float(uv[0]);
+        ov[x] = float(uv[1]);
       }
     }
   }
