@@ -123,8 +123,15 @@ struct Measurer::Impl {
         w.cyl = *rover.links[l].wheel;
         w.markers = rover.links[l].correction_markers;
         if (w.joint >= 0 && w.state >= 0 &&
-            rover.joints[std::size_t(w.joint)].type == kinematics::JointType::kRevolute)
+            rover.joints[std::size_t(w.joint)].type == kinematics::JointType::kRevolute) {
+          // The tread is a cylinder about the wheel link's x axis: the wheel must spin about it.
+          if (std::abs(rover.joints[std::size_t(w.joint)].axis.normalized()[0]) < 0.999)
+            throw UnsupportedError("rover '" + rover.name + "', joint '" +
+                                   rover.joints[std::size_t(w.joint)].name +
+                                   "': a wheel joint must turn about the wheel's x axis (the "
+                                   "tread cylinder's axis)");
           wheels.push_back(w);
+        }
       }
     }
     if (opt.opencv_threads >= 0) cv::setNumThreads(opt.opencv_threads);

@@ -342,6 +342,17 @@ TEST(Measure, BadImagesGiveErrorsOrNothing) {
   EXPECT_TRUE(meas.Measure(white, 2, q.data()).measurements.empty());
 }
 
+TEST(Measure, AWheelThatDoesNotSpinAboutItsAxleIsRefused) {
+  kinematics::RoverModel rover = Rig().rover;
+  rover.joints[std::size_t(rover.JointIndex("wheel_fl"))].axis = Vec3d::UnitZ();
+  try {
+    Measurer meas(rover, Rig().camera);
+    ADD_FAILURE() << "accepted";
+  } catch (const UnsupportedError& e) {
+    EXPECT_NE(std::string(e.what()).find("wheel_fl"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Measure, JsonLinesRoundTrip) {
   const sim::Renderer r(Rig().rover, Rig().camera, sim::RenderOptions());
   Measurer meas(Rig().rover, Rig().camera);
