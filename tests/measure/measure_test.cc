@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <map>
 
 #include "optikin/core/error.h"
@@ -340,6 +341,25 @@ TEST(Measure, BadImagesGiveErrorsOrNothing) {
   Image white = black;
   std::fill(white.rgb.begin(), white.rgb.end(), 255);
   EXPECT_TRUE(meas.Measure(white, 2, q.data()).measurements.empty());
+}
+
+TEST(Measure, AMalformedMeasurementsFileNamesTheLine) {
+  const std::string path = testing::TempDir() + "/bad.jsonl";
+  for (const std::string& second :
+       {std::string("{\"timestamp_ns\": 1"), std::string("{\"timestamp_ns\": 1, \"measurements\": "
+                                                         "[{\"type\": \"blob\"}]}")}) {
+    {
+      std::ofstream f(path);
+      f << "{\"timestamp_ns\": 0, \"measurements\": []}\n" << second << "\n";
+    }
+    try {
+      io::ReadMeasurements(path);
+      ADD_FAILURE() << "accepted " << second;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("line 2"), std::string::npos) << e.what();
+    }
+  }
+  std::remove(path.c_str());
 }
 
 TEST(Measure, AWheelThatDoesNotSpinAboutItsAxleIsRefused) {
