@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -33,15 +34,19 @@ std::vector<double> Interpolate(const io::JointTable& table, const std::vector<s
     const auto it = std::find(table.joints.begin(), table.joints.end(), names[j]);
     if (it == table.joints.end()) continue;
     const std::size_t c = std::size_t(it - table.joints.begin());
+    // The readings either side of t (time stamps increase): a binary search, then past empty
+    // cells. Per frame this is O(log rows), not a scan of a long log's table.
+    const auto& ts = table.timestamps_ns;
+    const long first_at_or_after = long(std::lower_bound(ts.begin(), ts.end(), t) - ts.begin());
     long before = -1, after = -1;
-    for (std::size_t i = 0; i < table.timestamps_ns.size(); ++i) {
-      if (std::isnan(table.rows[i][c])) continue;
-      if (table.timestamps_ns[i] <= t) before = long(i);
-      if (table.timestamps_ns[i] >= t) {
-        after = long(i);
+    for (long i = first_at_or_after; i < long(ts.size()); ++i)
+      if (!std::isnan(table.rows[std::size_t(i)][c])) {
+        after = i;
         break;
       }
-    }
+    if (after >= 0 && ts[std::size_t(after)] == t) before = after;
+    for (long i = first_at_or_after - 1; before < 0 && i >= 0; --i)
+      if (!std::isnan(table.rows[std::size_t(i)][c])) before = i;
     if (before < 0 && after < 0) continue;
     if (before < 0) before = after;
     if (after < 0) after = before;
