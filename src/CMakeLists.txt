@@ -41,7 +41,13 @@ target_link_libraries(optikin_measure PUBLIC optikin_camera optikin_kinematics
                                               ${OpenCV_LIBS})
 optikin_target_defaults(optikin_measure)
 
+# estimate: the per-frame joint estimator (Ceres) and the poster's sequential method. No OpenCV.
+add_library(optikin_estimate STATIC estimate/costs.cc estimate/joint_estimator.cc
+                                    estimate/kinematics_jacobian.cc estimate/sequential_estimator.cc)
+target_link_libraries(optikin_estimate PUBLIC optikin_camera optikin_kinematics Ceres::ceres)
+optikin_target_defaults(optikin_estimate)
+
 add_library(optikin INTERFACE)
 target_link_libraries(optikin INTERFACE optikin_core optikin_camera optikin_kinematics optikin_io
-                                          optikin_sim optikin_measure)
+                                          optikin_sim optikin_measure optikin_estimate)
 add_library(optikin::optikin ALIAS optikin)

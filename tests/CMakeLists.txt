@@ -40,3 +40,5 @@ optikin_add_test(optikin_sim_test sim/renderer_test.cc sim/trajectory_test.cc si
   LIBS apriltag::apriltag apriltag::apriltag-utils)
 
 optikin_add_test(optikin_measure_test measure/measure_test.cc)
+
+optikin_add_test(optikin_estimate_test estimate/estimate_test.cc)

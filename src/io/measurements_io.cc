@@ -29,7 +29,10 @@ std::string MeasurementsToJsonLine(const measure::FrameMeasurements& frame) {
     }
     ms.push_back(std::move(j));
   }
-  return json{{"timestamp_ns", frame.timestamp_ns}, {"measurements", std::move(ms)}}.dump();
+  json out = {{"timestamp_ns", frame.timestamp_ns}};
+  if (frame.prev_timestamp_ns != 0) out["prev_timestamp_ns"] = frame.prev_timestamp_ns;
+  out["measurements"] = std::move(ms);
+  return out.dump();
 }
 
 MeasurementsWriter::MeasurementsWriter(const std::string& path)
@@ -74,6 +77,7 @@ std::vector<measure::FrameMeasurements> ReadMeasurements(const std::string& path
       const json j = json::parse(line);
       measure::FrameMeasurements f;
       f.timestamp_ns = j.at("timestamp_ns").get<TimestampNs>();
+      f.prev_timestamp_ns = j.value("prev_timestamp_ns", TimestampNs(0));
       for (const json& e : j.at("measurements")) {
         measure::Measurement m;
         const std::string type = e.at("type").get<std::string>();

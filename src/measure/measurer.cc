@@ -99,6 +99,7 @@ struct Measurer::Impl {
   apriltag_detector_t* local = nullptr;     // rectified views
   Linearizer lin;
   std::vector<double> prev_state;  // the previous frame's prediction, for the flow
+  TimestampNs prev_t = 0;          // and its time stamp
   cv::Mat grey_lin;                // full-frame detection's buffer
 
   Impl(const kinematics::RoverModel& r, const camera::Camera& c, const MeasureOptions& o)
@@ -923,10 +924,14 @@ struct Measurer::Impl {
       if (opt.correction || opt.flow) {
         std::vector<Unrolled> treads = UnrollAll(rgb, poses);
         if (opt.correction) CorrectionMarkers(treads, poses, &fm);
-        if (opt.flow) Flow(treads, poses, predicted, &fm);
+        if (opt.flow && !prev_state.empty()) {
+          Flow(treads, poses, predicted, &fm);
+          fm.prev_timestamp_ns = prev_t;
+        }
         prev_unrolled = std::move(treads);
       }
       prev_state.assign(predicted, predicted + rover.num_states());
+      prev_t = t;
     } else {
       prev_state.clear();
       prev_unrolled.clear();
@@ -992,6 +997,63 @@ std::vector<Measurement> ProjectModelPoints(const kinematics::RoverModel& rover,
     }
   }
   return out;
+}
+
+int BindToModel(const kinematics::RoverModel& rover, FrameMeasurements* frame) {
+  int dropped = 0;
+  std::vector<Measurement> kept;
+  kept.reserve(frame->measurements.size());
+  for (Measurement& m : frame->measurements) {
+    const int l = rover.LinkIndex(m.link_name);
+    bool found = false;
+    if (l >= 0) {
+      const kinematics::Link& link = rover.links[std::size_t(l)];
+      switch (m.type) {
+        case MeasurementType::kTagCorner: {
+          const std::size_t colon = m.id.find(':');
+          if (colon == std::string::npos) break;
+          int id = -1, k = -1;
+          try {
+            id = std::stoi(m.id.substr(0, colon));
+            k = std::stoi(m.id.substr(colon + 1));
+          } catch (const std::exception&) {
+            break;
+          }
+          for (const auto& t : link.tags)
+            if (t.id == id && k >= 0 && k < 4) {
+              m.p_in_link = t.link_from_tag * TagCorners(t.size)[std::size_t(k)];
+              found = true;
+            }
+          break;
+        }
+        case MeasurementType::kColourMarker:
+          for (const auto& c : link.colour_markers)
+            if (c.name == m.id) {
+              m.p_in_link = c.p_in_link;
+              found = true;
+            }
+          break;
+        case MeasurementType::kCorrectionMarker:
+          if (link.wheel && !link.correction_markers.empty()) {
+            const double r = link.wheel->radius, a = link.correction_markers.front().angle;
+            m.p_in_link = Vec3d(0, r * std::sin(a), r * std::cos(a));
+            found = true;
+          }
+          break;
+        case MeasurementType::kFlow:
+          found = bool(link.wheel);
+          break;
+      }
+    }
+    if (!found) {
+      ++dropped;
+      continue;
+    }
+    m.link = l;
+    kept.push_back(std::move(m));
+  }
+  frame->measurements = std::move(kept);
+  return dropped;
 }
 
 }  // namespace optikin::measure

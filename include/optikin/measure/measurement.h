@@ -41,6 +41,9 @@ struct Measurement {
 
 struct FrameMeasurements {
   TimestampNs timestamp_ns = 0;
+  // The frame the flow tracks start in (the previous frame the Measurer saw); 0 when there is
+  // no flow. An estimator uses the flow only when it has an estimate for that frame.
+  TimestampNs prev_timestamp_ns = 0;
   std::vector<Measurement> measurements;
   bool full_frame_tags = false;  // tags came from full-frame detection (start-up, recovery)
   int tags_rejected = 0;         // detections dropped: unknown id or far from the prediction

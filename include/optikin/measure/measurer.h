@@ -76,4 +76,10 @@ class Measurer {
 std::vector<Measurement> ProjectModelPoints(const kinematics::RoverModel& rover,
                                             const camera::Camera& camera, const double* state);
 
+// A measurements file (io/measurements_io.h) names each measurement's link and model point; this
+// attaches them to `rover`: the link index and the point in the link frame (tag corner, colour
+// marker centre, correction marker centre). Measurements the rover does not have are dropped;
+// returns how many were.
+int BindToModel(const kinematics::RoverModel& rover, FrameMeasurements* frame);
+
 }  // namespace optikin::measure

@@ -1,0 +1,128 @@
+// The residuals of the per-frame problem (docs/estimation.md), as Ceres cost functions with
+// analytic Jacobians. Every residual is a tangent-plane error on the unit sphere (or a prior),
+// whitened by the measurement's own covariance; robust ones use a Cauchy loss applied per
+// measurement inside the block, so one block can carry all the points of a link.
+#pragma once
+
+#include <ceres/cost_function.h>
+
+#include <memory>
+#include <vector>
+
+#include "optikin/camera/sphere.h"
+#include "optikin/estimate/kinematics_jacobian.h"
+
+namespace optikin::estimate {
+
+// The kinematics of the state a problem is evaluated at, shared by its cost functions and
+// recomputed only when the state changes. Not thread safe: a problem using it is solved on one
+// thread.
+class KinematicsCache {
+ public:
+  explicit KinematicsCache(const kinematics::RoverModel& model) : kin_(model) {}
+  const KinematicsJacobian& At(const double* state) {
+    if (!kin_.Matches(state)) kin_.Update(state);
+    return kin_;
+  }
+  const kinematics::RoverModel& model() const { return kin_.model(); }
+
+ private:
+  KinematicsJacobian kin_;
+};
+
+// A measured bearing, ready for a residual: r = sqrt_info * basis^T p / |p|.
+struct SphereObservation {
+  Mat32d basis = Mat32d::Identity();    // tangent basis at the measured bearing
+  Mat2d sqrt_info = Mat2d::Identity();  // L with L^T L = cov_tangent^-1 [1/rad]
+  double robust_scale = 0;              // Cauchy scale in whitened units; 0: plain least squares
+};
+// False when the covariance is not positive definite (or not finite).
+bool MakeSphereObservation(const camera::BearingMeasurement& obs, double robust_scale,
+                           SphereObservation* out);
+
+// Cauchy loss on one measurement's whitened residual, written into the residual itself:
+// r' = r sqrt(rho(|r|^2) / |r|^2) with rho(s) = c^2 log(1 + s / c^2), so that |r'|^2 = rho, and
+// its Jacobian J' = (g I + 2 g' r r^T) J. `J` is 2 x cols, row-major; null skips it.
+void RobustifyInPlace(double scale, double* r, double* J, int cols);
+
+// A point on a link seen as a bearing.
+struct PointObservation : SphereObservation {
+  Vec3d p_in_link = Vec3d::Zero();
+};
+
+// All the points seen on one link (tag corners, colour markers, correction markers).
+// Parameter blocks: {state (N)}. Residuals: 2 per point.
+class LinkBearingsCost : public ceres::CostFunction {
+ public:
+  LinkBearingsCost(std::shared_ptr<KinematicsCache> kin, const kinematics::Rigid3d& cam_from_mount,
+                   int link, std::vector<PointObservation> points);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  std::shared_ptr<KinematicsCache> kin_;
+  kinematics::Rigid3d cam_from_mount_;
+  int link_;
+  std::vector<PointObservation> points_;
+};
+
+// A tread point tracked from the previous frame: its previous bearing, which meets the wheel's
+// cylinder (radius about the wheel link's x axis) at the material point.
+struct FlowObservation : SphereObservation {
+  Vec3d bearing_prev = Vec3d::UnitZ();  // unit, camera frame, previous frame
+  double radius = 0;                    // [m]
+};
+
+// The flow tracks of one wheel. The material point is where the previous bearing meets the
+// wheel's cylinder at prev_state; carried by the wheel to `state`, it must appear at this
+// frame's bearing. Both states are parameters, so the point's uncertainty from the previous
+// estimate (wheel angle, steering, axle) is accounted for by the problem's prior on prev_state.
+// Parameter blocks: {state (N), prev_state (N)}. Residuals: 2 per track. Evaluate fails when a
+// previous bearing misses the cylinder at the state it is asked about.
+class WheelFlowCost : public ceres::CostFunction {
+ public:
+  WheelFlowCost(std::shared_ptr<KinematicsCache> kin, std::shared_ptr<KinematicsCache> kin_prev,
+                const kinematics::Rigid3d& cam_from_mount, int wheel_joint,
+                std::vector<FlowObservation> tracks);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  std::shared_ptr<KinematicsCache> kin_, kin_prev_;
+  kinematics::Rigid3d cam_from_mount_, mount_from_cam_;
+  int joint_, link_;
+  std::vector<FlowObservation> tracks_;
+};
+
+// A Gaussian prior on one parameter block: r = sqrt_info (x - mean).
+class GaussianPriorCost : public ceres::CostFunction {
+ public:
+  GaussianPriorCost(Eigen::VectorXd mean, Eigen::MatrixXd sqrt_info);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  Eigen::VectorXd mean_;
+  Eigen::MatrixXd sqrt_info_;
+};
+
+// The motion between two frames: r_i = (x_i - prev_i - delta_i) / sigma_i.
+// Parameter blocks: {state (N), prev_state (N)}.
+class ProcessCost : public ceres::CostFunction {
+ public:
+  ProcessCost(Eigen::VectorXd delta, Eigen::VectorXd sigma);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  Eigen::VectorXd delta_, sigma_;
+};
+
+// Where a ray from the camera centre along bearing_in_cam first meets the cylinder of radius
+// `radius` about the x axis of a frame `cam_from_frame`, in that frame. When the ray misses
+// (grazing, by noise) the closest point of the ray, pushed out to the cylinder, is returned and
+// `grazing` set. False when the ray runs along the axis or points away.
+bool RayCylinder(const kinematics::Rigid3d& cam_from_frame, const Vec3d& bearing_in_cam,
+                 double radius, Vec3d* p_in_frame, bool* grazing = nullptr);
+
+}  // namespace optikin::estimate

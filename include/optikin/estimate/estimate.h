@@ -1,0 +1,40 @@
+// What an estimator says about one camera frame: the joint state, its covariance, which joints
+// the frame's measurements constrained, and how the solve went (docs/estimation.md).
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <string>
+#include <vector>
+
+#include "optikin/core/types.h"
+
+namespace optikin::estimate {
+
+struct FrameStatus {
+  bool estimated = false;      // the frame has an estimate (else the state is empty)
+  bool converged = false;      // the solver reached its tolerances
+  bool initialised = false;    // started afresh: first frame, or after a gap or a failure
+  bool frame_dropped = false;  // more than 1.5 nominal frame periods since the previous frame
+  bool covariance_ok = false;  // the covariance was computed (else it is the prior's)
+  int iterations = 0;
+  double final_cost = 0;  // 1/2 sum of squared whitened (robustified) residuals
+  int num_residuals = 0;
+  // Measurements used, by MeasurementType (tag corners, colour, correction markers, flow).
+  std::array<int, 4> used = {0, 0, 0, 0};
+  std::string message;  // why there is no estimate, or what went wrong; empty when all is well
+};
+
+struct StateEstimate {
+  TimestampNs timestamp_ns = 0;
+  Eigen::VectorXd state;       // the rover's state vector (rad, m); wheel angles unwrapped
+  Eigen::MatrixXd covariance;  // of `state`, in its order
+  // Per state: false when no measurement of this frame constrained it (it is carried by the
+  // prior; its variance is the prior's, grown by the process noise).
+  std::vector<bool> observed;
+  FrameStatus status;
+
+  double sigma(int i) const;  // sqrt of the covariance's diagonal
+};
+
+}  // namespace optikin::estimate

@@ -1,0 +1,68 @@
+// The per-frame joint estimator (docs/estimation.md): one Ceres problem per camera frame that
+// solves every joint of the rover together from all of the frame's measurements, as whitened
+// tangent-plane residuals on the unit sphere, with a temporal prior from the previous frame, and
+// returns the state's full covariance.
+//
+// The problem has two parameter blocks: this frame's state x and the previous frame's state
+// x_prev. x_prev carries the previous estimate as a Gaussian prior N(x_hat_prev, P_prev); a
+// process residual ties x to x_prev (constant-velocity prediction, documented process noise);
+// flow tracks tie the wheel angles of both. The covariance of x is then the marginal of that
+// lag-one smoother: a wheel angle integrated from flow has a variance that grows from frame to
+// frame until a correction marker pins it.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "optikin/estimate/estimate.h"
+#include "optikin/estimate/sequential_estimator.h"
+#include "optikin/measure/measurement.h"
+
+namespace optikin::estimate {
+
+struct JointOptions {
+  // Process noise: the standard deviation of a joint's departure from the constant-velocity
+  // prediction over a frame is rate_sigma * dt.
+  double angle_rate_sigma = 0.5;    // [rad/s] revolute joints other than wheels (roll, steering)
+  double length_rate_sigma = 0.05;  // [m/s] prismatic joints (axle height)
+  double wheel_rate_sigma = 2.0;    // [rad/s] wheel joints
+  // The prior when starting afresh (around the sequential method's single-frame geometry).
+  double initial_angle_sigma = 0.3;    // [rad]
+  double initial_length_sigma = 0.03;  // [m]
+  double initial_wheel_sigma = kPi;    // [rad]: unknown until a correction marker is seen
+  // Cauchy loss scales, in whitened units (standard deviations); 0: plain least squares.
+  double colour_robust_scale = 3.0;
+  double correction_robust_scale = 3.0;
+  double flow_robust_scale = 3.0;
+  bool use_tags = true, use_colour = true, use_correction = true, use_flow = true;
+  int max_iterations = 30;
+  // A joint is reported unobserved when this frame's measurements shrink its variance by less
+  // than this fraction of the prior's.
+  double observed_min_reduction = 0.1;
+  // A solve whose final cost per residual exceeds this is taken as diverged.
+  double max_cost_per_residual = 100;
+};
+
+class JointEstimator {
+ public:
+  // Throws UnsupportedError when the sequential method (used to start) cannot handle the rover.
+  explicit JointEstimator(const kinematics::RoverModel& rover, const JointOptions& options = {});
+  ~JointEstimator();
+  JointEstimator(const JointEstimator&) = delete;
+  JointEstimator& operator=(const JointEstimator&) = delete;
+
+  // One frame, its measurements bound to this rover (measure::BindToModel). Frames come in
+  // time order. When the solve fails the estimate has status.estimated = false and the next
+  // frame starts afresh.
+  StateEstimate Estimate(const measure::FrameMeasurements& frame);
+  // Where the next frame at time t is expected: the last estimate moved on by its velocity.
+  // False before the first estimate.
+  bool Predict(TimestampNs t, Eigen::VectorXd* state) const;
+  void Reset();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace optikin::estimate

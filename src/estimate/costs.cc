@@ -1,0 +1,248 @@
+#include "optikin/estimate/costs.h"
+
+#include <Eigen/Cholesky>
+#include <cmath>
+
+namespace optikin::estimate {
+
+using kinematics::Rigid3d;
+
+bool MakeSphereObservation(const camera::BearingMeasurement& obs, double robust_scale,
+                           SphereObservation* out) {
+  const Mat2d& c = obs.cov_tangent;
+  if (!c.allFinite() || !obs.bearing.allFinite()) return false;
+  const Mat2d sym = 0.5 * (c + c.transpose());
+  Eigen::LLT<Mat2d> llt(sym);
+  if (llt.info() != Eigen::Success || !(sym.determinant() > 0)) return false;
+  // cov = U U^T (U = lower factor) -> cov^-1 = U^-T U^-1, so L = U^-1.
+  const Mat2d U = llt.matrixL();
+  out->sqrt_info = U.inverse();
+  out->basis = obs.tangent_basis;
+  out->robust_scale = robust_scale;
+  return out->sqrt_info.allFinite();
+}
+
+void RobustifyInPlace(double c, double* r, double* J, int cols) {
+  if (!(c > 0)) return;
+  const double c2 = c * c;
+  const double s = r[0] * r[0] + r[1] * r[1];
+  double g, dg;  // g(s) = sqrt(rho(s) / s) and its derivative
+  if (s < 1e-10 * c2) {
+    g = 1 - s / (4 * c2);
+    dg = -1 / (4 * c2);
+  } else {
+    const double rho = c2 * std::log1p(s / c2);
+    const double drho = 1 / (1 + s / c2);
+    g = std::sqrt(rho / s);
+    dg = (drho * s - rho) / (2 * s * s * g);
+  }
+  if (J) {
+    // J' = (g I + 2 g' r r^T) J
+    for (int k = 0; k < cols; ++k) {
+      const double j0 = J[k], j1 = J[cols + k];
+      const double rj = r[0] * j0 + r[1] * j1;
+      J[k] = g * j0 + 2 * dg * r[0] * rj;
+      J[cols + k] = g * j1 + 2 * dg * r[1] * rj;
+    }
+  }
+  r[0] *= g;
+  r[1] *= g;
+}
+
+namespace {
+
+// Whitened tangent error of p_in_cam and its derivative with respect to p_in_cam (2x3).
+inline void SphereResidual(const SphereObservation& o, const Vec3d& p_in_cam, double* r,
+                           Mat23d* dr_dp) {
+  const double norm = p_in_cam.norm();
+  const Vec3d u = p_in_cam / norm;
+  const Vec2d e = o.basis.transpose() * u;
+  const Vec2d w = o.sqrt_info * e;
+  r[0] = w[0];
+  r[1] = w[1];
+  if (dr_dp)
+    *dr_dp = o.sqrt_info * o.basis.transpose() * (Mat3d::Identity() - u * u.transpose()) / norm;
+}
+
+}  // namespace
+
+LinkBearingsCost::LinkBearingsCost(std::shared_ptr<KinematicsCache> kin,
+                                   const Rigid3d& cam_from_mount, int link,
+                                   std::vector<PointObservation> points)
+    : kin_(std::move(kin)),
+      cam_from_mount_(cam_from_mount),
+      link_(link),
+      points_(std::move(points)) {
+  set_num_residuals(int(2 * points_.size()));
+  mutable_parameter_block_sizes()->push_back(kin_->model().num_states());
+}
+
+bool LinkBearingsCost::Evaluate(double const* const* parameters, double* residuals,
+                                double** jacobians) const {
+  const KinematicsJacobian& kin = kin_->At(parameters[0]);
+  const int n = kin.num_states();
+  const Rigid3d& mount_from_link = kin.mount_from_link(link_);
+  double* J = jacobians ? jacobians[0] : nullptr;
+  Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor> Jm(3, n);
+  for (std::size_t i = 0; i < points_.size(); ++i) {
+    const PointObservation& o = points_[i];
+    const Vec3d p_in_mount = mount_from_link * o.p_in_link;
+    const Vec3d p_in_cam = cam_from_mount_ * p_in_mount;
+    if (!(p_in_cam.squaredNorm() > 0)) return false;
+    double* r = residuals + 2 * i;
+    double* Ji = J ? J + 2 * i * std::size_t(n) : nullptr;
+    if (Ji) {
+      Mat23d dr_dp;
+      SphereResidual(o, p_in_cam, r, &dr_dp);
+      kin.PointJacobian(link_, p_in_mount, Jm.data());
+      Eigen::Map<Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor>>(Ji, 2, n) =
+          dr_dp * cam_from_mount_.R * Jm;
+    } else {
+      SphereResidual(o, p_in_cam, r, nullptr);
+    }
+    RobustifyInPlace(o.robust_scale, r, Ji, n);
+  }
+  return true;
+}
+
+WheelFlowCost::WheelFlowCost(std::shared_ptr<KinematicsCache> kin,
+                             std::shared_ptr<KinematicsCache> kin_prev,
+                             const Rigid3d& cam_from_mount, int wheel_joint,
+                             std::vector<FlowObservation> tracks)
+    : kin_(std::move(kin)),
+      kin_prev_(std::move(kin_prev)),
+      cam_from_mount_(cam_from_mount),
+      mount_from_cam_(cam_from_mount.Inverse()),
+      joint_(wheel_joint),
+      tracks_(std::move(tracks)) {
+  const kinematics::RoverModel& m = kin_->model();
+  link_ = m.joint_child_link[std::size_t(joint_)];
+  set_num_residuals(int(2 * tracks_.size()));
+  mutable_parameter_block_sizes()->push_back(m.num_states());
+  mutable_parameter_block_sizes()->push_back(m.num_states());
+}
+
+bool WheelFlowCost::Evaluate(double const* const* parameters, double* residuals,
+                             double** jacobians) const {
+  const KinematicsJacobian& kin = kin_->At(parameters[0]);
+  const KinematicsJacobian& prev = kin_prev_->At(parameters[1]);
+  const int n = kin.num_states();
+  const Rigid3d& mount_from_link = kin.mount_from_link(link_);
+  const Rigid3d& mount_from_link_prev = prev.mount_from_link(link_);
+  const Rigid3d cam_from_link_prev = cam_from_mount_ * mount_from_link_prev;
+  const bool want_J = jacobians && (jacobians[0] || jacobians[1]);
+  Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor> Jm(3, n), Jq(3, n);
+  Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor> Jr(2, 2 * n);
+  for (std::size_t i = 0; i < tracks_.size(); ++i) {
+    const FlowObservation& o = tracks_[i];
+    Vec3d m;  // the material point, in the wheel link's frame
+    bool grazing = false;
+    if (!RayCylinder(cam_from_link_prev, o.bearing_prev, o.radius, &m, &grazing) || grazing)
+      return false;
+    const Vec3d p_in_mount = mount_from_link * m;
+    const Vec3d p_in_cam = cam_from_mount_ * p_in_mount;
+    double* r = residuals + 2 * i;
+    if (!want_J) {
+      SphereResidual(o, p_in_cam, r, nullptr);
+      RobustifyInPlace(o.robust_scale, r, nullptr, 0);
+      continue;
+    }
+    Mat23d dr_dp;
+    SphereResidual(o, p_in_cam, r, &dr_dp);
+    const Mat23d dr_dpm = dr_dp * cam_from_mount_.R;
+    kin.PointJacobian(link_, p_in_mount, Jm.data());
+    Jr.leftCols(n) = dr_dpm * Jm;
+    // d m / d prev_state: the hit q = c + s d is fixed in the mount frame while the link moves
+    // (m = link_from_mount q, so dm = -R^T J_q dx), and s slides so that m stays on the
+    // cylinder (g . dm = 0 with g = (0, m_y, m_z)).
+    const Vec3d q_in_mount = mount_from_link_prev * m;
+    prev.PointJacobian(link_, q_in_mount, Jq.data());
+    const Mat3d Rt = mount_from_link_prev.R.transpose();
+    const Eigen::Matrix<double, 3, Eigen::Dynamic> dm_fixed = -(Rt * Jq);
+    const Vec3d dm_ds = Rt * (mount_from_cam_.R * o.bearing_prev);
+    const Vec3d g(0, m[1], m[2]);
+    const double g_ds = g.dot(dm_ds);
+    if (!(std::abs(g_ds) > 1e-12)) return false;
+    const Eigen::RowVectorXd ds = -(g.transpose() * dm_fixed) / g_ds;
+    const Eigen::Matrix<double, 3, Eigen::Dynamic> dm = dm_fixed + dm_ds * ds;
+    Jr.rightCols(n) = dr_dpm * mount_from_link.R * dm;
+    RobustifyInPlace(o.robust_scale, r, Jr.data(), 2 * n);
+    for (int k = 0; k < 2; ++k) {
+      if (jacobians[0])
+        for (int c = 0; c < n; ++c) jacobians[0][(2 * i + k) * n + c] = Jr(k, c);
+      if (jacobians[1])
+        for (int c = 0; c < n; ++c) jacobians[1][(2 * i + k) * n + c] = Jr(k, n + c);
+    }
+  }
+  return true;
+}
+
+GaussianPriorCost::GaussianPriorCost(Eigen::VectorXd mean, Eigen::MatrixXd sqrt_info)
+    : mean_(std::move(mean)), sqrt_info_(std::move(sqrt_info)) {
+  set_num_residuals(int(sqrt_info_.rows()));
+  mutable_parameter_block_sizes()->push_back(int(mean_.size()));
+}
+
+bool GaussianPriorCost::Evaluate(double const* const* parameters, double* residuals,
+                                 double** jacobians) const {
+  const int n = int(mean_.size());
+  const Eigen::Map<const Eigen::VectorXd> x(parameters[0], n);
+  Eigen::Map<Eigen::VectorXd>(residuals, sqrt_info_.rows()) = sqrt_info_ * (x - mean_);
+  if (jacobians && jacobians[0])
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+        jacobians[0], sqrt_info_.rows(), n) = sqrt_info_;
+  return true;
+}
+
+ProcessCost::ProcessCost(Eigen::VectorXd delta, Eigen::VectorXd sigma)
+    : delta_(std::move(delta)), sigma_(std::move(sigma)) {
+  set_num_residuals(int(delta_.size()));
+  mutable_parameter_block_sizes()->push_back(int(delta_.size()));
+  mutable_parameter_block_sizes()->push_back(int(delta_.size()));
+}
+
+bool ProcessCost::Evaluate(double const* const* parameters, double* residuals,
+                           double** jacobians) const {
+  const int n = int(delta_.size());
+  for (int i = 0; i < n; ++i)
+    residuals[i] = (parameters[0][i] - parameters[1][i] - delta_[i]) / sigma_[i];
+  for (int b = 0; b < 2; ++b) {
+    if (!jacobians || !jacobians[b]) continue;
+    std::fill(jacobians[b], jacobians[b] + n * n, 0.0);
+    for (int i = 0; i < n; ++i) jacobians[b][i * n + i] = (b == 0 ? 1.0 : -1.0) / sigma_[i];
+  }
+  return true;
+}
+
+bool RayCylinder(const Rigid3d& cam_from_frame, const Vec3d& bearing_in_cam, double radius,
+                 Vec3d* p_in_frame, bool* grazing) {
+  const Rigid3d frame_from_cam = cam_from_frame.Inverse();
+  const Vec3d o = frame_from_cam.t;
+  const Vec3d d = frame_from_cam.R * bearing_in_cam.normalized();
+  const double a = d[1] * d[1] + d[2] * d[2];
+  if (grazing) *grazing = false;
+  if (!(a > 1e-12)) return false;
+  const double b = o[1] * d[1] + o[2] * d[2];
+  const double c = o[1] * o[1] + o[2] * o[2] - radius * radius;
+  const double disc = b * b - a * c;
+  double s;
+  if (disc >= 0) {
+    s = (-b - std::sqrt(disc)) / a;  // the near side
+  } else {
+    s = -b / a;  // closest approach
+    if (grazing) *grazing = true;
+  }
+  if (!(s > 0)) return false;
+  Vec3d p = o + s * d;
+  if (disc < 0) {
+    const double rho = std::hypot(p[1], p[2]);
+    if (rho > 0) {
+      p[1] *= radius / rho;
+      p[2] *= radius / rho;
+    }
+  }
+  *p_in_frame = p;
+  return true;
+}
+
+}  // namespace optikin::estimate

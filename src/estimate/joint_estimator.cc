@@ -1,0 +1,321 @@
+#include "optikin/estimate/joint_estimator.h"
+
+#include <ceres/covariance.h>
+#include <ceres/problem.h>
+#include <ceres/solver.h>
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "optikin/estimate/costs.h"
+
+namespace optikin::estimate {
+
+using kinematics::JointType;
+using kinematics::Rigid3d;
+using measure::MeasurementType;
+
+namespace {
+
+enum class Kind { kAngle, kLength, kWheel };
+
+// L with L^T L = P^-1 (P = U U^T, L = U^-1); a tiny ridge if P is not numerically positive.
+Eigen::MatrixXd SqrtInformation(const Eigen::MatrixXd& P) {
+  Eigen::MatrixXd S = 0.5 * (P + P.transpose());
+  for (int attempt = 0; attempt < 4; ++attempt) {
+    Eigen::LLT<Eigen::MatrixXd> llt(S);
+    if (llt.info() == Eigen::Success) {
+      const Eigen::MatrixXd U = llt.matrixL();
+      return U.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(P.rows(), P.cols()));
+    }
+    S.diagonal().array() += 1e-12 * std::pow(100.0, attempt) + 1e-14;
+  }
+  return Eigen::MatrixXd::Identity(P.rows(), P.cols()) * 1e6;
+}
+
+}  // namespace
+
+struct JointEstimator::Impl {
+  const kinematics::RoverModel& rover;
+  JointOptions opt;
+  SequentialEstimator seq;
+  int n;
+  std::vector<Kind> kind;
+  std::vector<int> joint_of_state;
+  std::vector<double> lower, upper;  // state units
+  std::map<int, int> wheel_joint_of_link;
+
+  bool have_prev = false;
+  StateEstimate prev;
+  Eigen::VectorXd velocity;
+  bool have_carry = false;  // the last good estimate, kept across a failure
+  StateEstimate carry;
+  Eigen::VectorXd carry_velocity;
+  TimestampNs nominal_period_ns = 0;
+
+  Impl(const kinematics::RoverModel& r, const JointOptions& o)
+      : rover(r), opt(o), seq(r), n(r.num_states()) {
+    kind.assign(std::size_t(n), Kind::kAngle);
+    joint_of_state.assign(std::size_t(n), -1);
+    lower.assign(std::size_t(n), -HUGE_VAL);
+    upper.assign(std::size_t(n), HUGE_VAL);
+    for (std::size_t j = 0; j < r.joints.size(); ++j) {
+      const int s = r.joint_state_index[j];
+      if (s < 0) continue;
+      const kinematics::Joint& joint = r.joints[j];
+      const int child = r.joint_child_link[j];
+      joint_of_state[std::size_t(s)] = int(j);
+      if (r.links[std::size_t(child)].wheel && joint.type == JointType::kRevolute) {
+        kind[std::size_t(s)] = Kind::kWheel;
+        wheel_joint_of_link[child] = int(j);
+      } else if (joint.type == JointType::kPrismatic) {
+        kind[std::size_t(s)] = Kind::kLength;
+      }
+      lower[std::size_t(s)] = joint.lower - joint.zero_offset;
+      upper[std::size_t(s)] = joint.upper - joint.zero_offset;
+    }
+    velocity = Eigen::VectorXd::Zero(n);
+  }
+
+  double RateSigma(int s) const {
+    switch (kind[std::size_t(s)]) {
+      case Kind::kLength:
+        return opt.length_rate_sigma;
+      case Kind::kWheel:
+        return opt.wheel_rate_sigma;
+      default:
+        return opt.angle_rate_sigma;
+    }
+  }
+  double InitialSigma(int s) const {
+    switch (kind[std::size_t(s)]) {
+      case Kind::kLength:
+        return opt.initial_length_sigma;
+      case Kind::kWheel:
+        return opt.initial_wheel_sigma;
+      default:
+        return opt.initial_angle_sigma;
+    }
+  }
+  void Clamp(Eigen::VectorXd* x) const {
+    for (int s = 0; s < n; ++s)
+      (*x)[s] = std::clamp((*x)[s], lower[std::size_t(s)], upper[std::size_t(s)]);
+  }
+
+  StateEstimate Estimate(const measure::FrameMeasurements& frame) {
+    StateEstimate out;
+    out.timestamp_ns = frame.timestamp_ns;
+    FrameStatus& st = out.status;
+    const TimestampNs gap = have_prev ? frame.timestamp_ns - prev.timestamp_ns : 0;
+    const bool start = !have_prev || gap <= 0;
+    const double dt = double(gap) * 1e-9;
+    if (have_prev && gap > 0) {
+      if (nominal_period_ns <= 0 || gap < nominal_period_ns) nominal_period_ns = gap;
+      st.frame_dropped = gap > nominal_period_ns * 3 / 2;
+    }
+    st.initialised = start;
+
+    // Parameters and the prior.
+    Eigen::VectorXd x(n), x_prev(n), var_prior(n);
+    ceres::Problem::Options popts;
+    popts.enable_fast_removal = false;
+    ceres::Problem problem(popts);
+    if (start) {
+      Eigen::VectorXd mean = Eigen::VectorXd::Zero(n);
+      for (int s = 0; s < n; ++s) var_prior[s] = std::pow(InitialSigma(s), 2);
+      if (have_carry) {
+        // After a failure: the wheels' integrated angles are kept, their variance grown.
+        const double gap_s = double(frame.timestamp_ns - carry.timestamp_ns) * 1e-9;
+        for (int s = 0; s < n; ++s) {
+          if (kind[std::size_t(s)] != Kind::kWheel) continue;
+          mean[s] = carry.state[s] + carry_velocity[s] * gap_s;
+          var_prior[s] = carry.covariance(s, s) + std::pow(RateSigma(s) * gap_s, 2);
+        }
+      }
+      seq.Geometry(frame, &mean);  // the poster's single-frame intersections
+      Clamp(&mean);
+      x = mean;
+      Eigen::MatrixXd L = Eigen::MatrixXd::Zero(n, n);
+      for (int s = 0; s < n; ++s) L(s, s) = 1 / std::sqrt(var_prior[s]);
+      problem.AddResidualBlock(new GaussianPriorCost(mean, L), nullptr, x.data());
+    } else {
+      x_prev = prev.state;
+      Eigen::VectorXd delta = velocity * dt, sigma(n);
+      for (int s = 0; s < n; ++s) {
+        sigma[s] = std::max(RateSigma(s) * dt, 1e-9);
+        var_prior[s] = prev.covariance(s, s) + sigma[s] * sigma[s];
+      }
+      problem.AddResidualBlock(new GaussianPriorCost(prev.state, SqrtInformation(prev.covariance)),
+                               nullptr, x_prev.data());
+      problem.AddResidualBlock(new ProcessCost(delta, sigma), nullptr, x.data(), x_prev.data());
+      x = prev.state + delta;
+      Clamp(&x);
+    }
+
+    // Measurements, grouped by link.
+    auto kin = std::make_shared<KinematicsCache>(rover);
+    std::map<int, std::vector<PointObservation>> points;
+    for (const measure::Measurement& m : frame.measurements) {
+      if (m.link < 0 || m.link >= int(rover.links.size())) continue;
+      double scale = 0;
+      if (m.type == MeasurementType::kTagCorner) {
+        if (!opt.use_tags) continue;
+      } else if (m.type == MeasurementType::kColourMarker) {
+        if (!opt.use_colour) continue;
+        scale = opt.colour_robust_scale;
+      } else if (m.type == MeasurementType::kCorrectionMarker) {
+        if (!opt.use_correction) continue;
+        const auto w = wheel_joint_of_link.find(m.link);
+        if (w == wheel_joint_of_link.end()) continue;
+        scale = opt.correction_robust_scale;
+        // Start on the marker's 2 pi branch nearest the prediction, unless the marker and a
+        // confident prediction disagree (then the robust loss decides).
+        const int s = rover.joint_state_index[std::size_t(w->second)];
+        const double measured = m.wheel_angle - rover.joints[std::size_t(w->second)].zero_offset;
+        const double branch = measured + 2 * kPi * std::round((x[s] - measured) / (2 * kPi));
+        const double sd_pred = std::sqrt(var_prior[s]);
+        const double sd = std::hypot(sd_pred, m.wheel_angle_sigma);
+        if (sd_pred > 0.2 || std::abs(branch - x[s]) < 3 * sd) x[s] = branch;
+      } else {
+        continue;
+      }
+      PointObservation o;
+      if (!MakeSphereObservation(m.obs, scale, &o)) continue;
+      o.p_in_link = m.p_in_link;
+      points[m.link].push_back(o);
+      ++st.used[std::size_t(m.type)];
+    }
+    for (auto& [link, obs] : points)
+      problem.AddResidualBlock(
+          new LinkBearingsCost(kin, rover.cam_from_mount, link, std::move(obs)), nullptr, x.data());
+    // Flow: only when the previous estimate is for the frame the tracks start in.
+    if (opt.use_flow && !start && frame.prev_timestamp_ns == prev.timestamp_ns) {
+      auto kin_prev = std::make_shared<KinematicsCache>(rover);
+      const KinematicsJacobian& at_prev = kin_prev->At(prev.state.data());
+      std::map<int, std::vector<FlowObservation>> tracks;
+      for (const measure::Measurement& m : frame.measurements) {
+        if (m.type != MeasurementType::kFlow) continue;
+        const auto w = wheel_joint_of_link.find(m.link);
+        if (w == wheel_joint_of_link.end() || !m.bearing_prev.allFinite()) continue;
+        FlowObservation o;
+        o.radius = rover.links[std::size_t(m.link)].wheel->radius;
+        o.bearing_prev = m.bearing_prev.normalized();
+        // Tracks whose previous ray only grazes the wheel say little and could leave it.
+        Vec3d p;
+        bool grazing = false;
+        if (!RayCylinder(rover.cam_from_mount * at_prev.mount_from_link(m.link), o.bearing_prev,
+                         o.radius, &p, &grazing) ||
+            grazing)
+          continue;
+        if (!MakeSphereObservation(m.obs, opt.flow_robust_scale, &o)) continue;
+        tracks[w->second].push_back(o);
+        ++st.used[std::size_t(MeasurementType::kFlow)];
+      }
+      for (auto& [joint, obs] : tracks)
+        problem.AddResidualBlock(
+            new WheelFlowCost(kin, kin_prev, rover.cam_from_mount, joint, std::move(obs)), nullptr,
+            x.data(), x_prev.data());
+    }
+    for (int s = 0; s < n; ++s) {
+      if (std::isfinite(lower[std::size_t(s)]))
+        problem.SetParameterLowerBound(x.data(), s, lower[std::size_t(s)]);
+      if (std::isfinite(upper[std::size_t(s)]))
+        problem.SetParameterUpperBound(x.data(), s, upper[std::size_t(s)]);
+    }
+
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+    so.max_num_iterations = opt.max_iterations;
+    so.function_tolerance = 1e-12;
+    so.gradient_tolerance = 1e-14;
+    so.parameter_tolerance = 1e-12;
+    so.num_threads = 1;
+    so.logging_type = ceres::SILENT;
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+    st.iterations = int(summary.iterations.size()) - 1;
+    st.final_cost = summary.final_cost;
+    st.num_residuals = summary.num_residuals_reduced;
+    st.converged = summary.termination_type == ceres::CONVERGENCE;
+    std::string failure;
+    if (!summary.IsSolutionUsable()) {
+      failure = "solver failed: " + summary.message;
+    } else if (!x.allFinite() || !std::isfinite(summary.final_cost)) {
+      failure = "solver diverged: the state is not finite";
+    } else if (summary.final_cost > opt.max_cost_per_residual * std::max(1, st.num_residuals)) {
+      failure = "solver diverged: cost " + std::to_string(summary.final_cost) + " for " +
+                std::to_string(st.num_residuals) + " residuals";
+    }
+    if (!failure.empty()) {
+      st.estimated = false;
+      st.message = failure;
+      if (have_prev) {
+        carry = prev;
+        carry_velocity = velocity;
+        have_carry = true;
+      }
+      have_prev = false;
+      velocity.setZero();
+      return out;
+    }
+
+    // Covariance of x: the marginal over x_prev.
+    ceres::Covariance::Options copt;
+    copt.algorithm_type = ceres::DENSE_SVD;
+    copt.num_threads = 1;
+    ceres::Covariance covariance(copt);
+    std::vector<std::pair<const double*, const double*>> blocks = {{x.data(), x.data()}};
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> C(n, n);
+    if (covariance.Compute(blocks, &problem) &&
+        covariance.GetCovarianceBlock(x.data(), x.data(), C.data()) && C.allFinite()) {
+      st.covariance_ok = true;
+      out.covariance = C;
+    } else {
+      st.message = "covariance failed: reporting the prior's";
+      out.covariance = var_prior.asDiagonal();
+    }
+    out.observed.assign(std::size_t(n), false);
+    for (int s = 0; s < n; ++s) {
+      out.observed[std::size_t(s)] =
+          st.covariance_ok &&
+          out.covariance(s, s) < (1 - opt.observed_min_reduction) * var_prior[s];
+      if (!out.observed[std::size_t(s)] && !(out.covariance(s, s) > 0))
+        out.covariance(s, s) = var_prior[s];  // never a zero variance for a carried joint
+    }
+    out.state = x;
+    st.estimated = true;
+    velocity = start ? Eigen::VectorXd::Zero(n) : Eigen::VectorXd((x - prev.state) / dt);
+    if (start && have_carry)
+      for (int s = 0; s < n; ++s)
+        if (kind[std::size_t(s)] == Kind::kWheel) velocity[s] = carry_velocity[s];
+    prev = out;
+    have_prev = true;
+    return out;
+  }
+};
+
+JointEstimator::JointEstimator(const kinematics::RoverModel& rover, const JointOptions& options)
+    : impl_(std::make_unique<Impl>(rover, options)) {}
+JointEstimator::~JointEstimator() = default;
+
+StateEstimate JointEstimator::Estimate(const measure::FrameMeasurements& frame) {
+  return impl_->Estimate(frame);
+}
+
+bool JointEstimator::Predict(TimestampNs t, Eigen::VectorXd* state) const {
+  if (!impl_->have_prev) return false;
+  *state = impl_->prev.state + impl_->velocity * (double(t - impl_->prev.timestamp_ns) * 1e-9);
+  impl_->Clamp(state);
+  return true;
+}
+
+void JointEstimator::Reset() {
+  impl_->have_prev = false;
+  impl_->have_carry = false;
+  impl_->velocity.setZero();
+  impl_->nominal_period_ns = 0;
+}
+
+}  // namespace optikin::estimate

@@ -1,0 +1,463 @@
+// The per-frame joint estimator and the sequential baseline on projected synthetic markers:
+// every cost function through ceres::GradientChecker, exact data -> exact answers, noisy data
+// inside the reported covariance (NEES over seeds), hidden markers flagged and carried, a
+// diverged solve reported and recovered from.
+#include <ceres/gradient_checker.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <random>
+
+#include "estimate/projected.h"
+#include "optikin/core/error.h"
+#include "optikin/estimate/costs.h"
+#include "optikin/estimate/joint_estimator.h"
+#include "optikin/estimate/sequential_estimator.h"
+#include "optikin/io/measurements_io.h"
+#include "optikin/io/rover_io.h"
+
+namespace optikin::estimate {
+namespace {
+
+using kinematics::Rigid3d;
+using measure::MeasurementType;
+using testing_projected::Project;
+using testing_projected::ProjectOptions;
+
+const std::string kRover = std::string(OPTIKIN_SOURCE_DIR) + "/calib/rover.yaml";
+
+const io::RoverSetup& Rig() {
+  static const io::RoverSetup s = io::ReadRoverSetup(kRover);
+  return s;
+}
+const kinematics::RoverModel& Rover() { return Rig().rover; }
+const camera::Camera& Cam() { return Rig().camera; }
+
+// A smooth drive: every joint moving, wheels turning ~0.2 rad per 0.1 s frame.
+std::vector<double> StateAt(double t) {
+  return {0.08 * std::sin(0.7 * t),
+          0.015 * std::sin(0.5 * t + 1),
+          -0.06 * std::sin(0.6 * t + 2),
+          -0.01 * std::cos(0.4 * t),
+          0.2 * std::sin(0.3 * t),
+          -0.15 * std::sin(0.35 * t + 0.5),
+          0.1 + 1.9 * t,
+          0.2 + 2.0 * t,
+          0.15 + 1.85 * t,
+          0.25 + 2.05 * t};
+}
+constexpr TimestampNs kPeriod = 100'000'000;  // 10 frames/s
+
+TEST(KinematicsJacobian, MatchesNumericDerivatives) {
+  KinematicsJacobian kin(Rover());
+  const std::vector<double> x = StateAt(1.3);
+  kin.Update(x.data());
+  const int n = Rover().num_states();
+  for (std::size_t l = 0; l < Rover().links.size(); ++l) {
+    const Vec3d p_in_link(0.01, -0.02, 0.03);
+    const Vec3d p = kin.mount_from_link(int(l)) * p_in_link;
+    std::vector<double> J(std::size_t(3 * n));
+    kin.PointJacobian(int(l), p, J.data());
+    for (int s = 0; s < n; ++s) {
+      std::vector<double> xp = x, xm = x;
+      xp[std::size_t(s)] += 1e-6;
+      xm[std::size_t(s)] -= 1e-6;
+      std::vector<Rigid3d> pp, pm;
+      kinematics::ForwardKinematics(Rover(), xp.data(), &pp);
+      kinematics::ForwardKinematics(Rover(), xm.data(), &pm);
+      const Vec3d d = (pp[l] * p_in_link - pm[l] * p_in_link) / 2e-6;
+      for (int r = 0; r < 3; ++r)
+        EXPECT_NEAR(J[std::size_t(r * n + s)], d[r], 1e-7) << Rover().links[l].name << " " << s;
+    }
+  }
+}
+
+// Observations of the model's points at `x` (bearings slightly off, so residuals are non-zero).
+std::vector<PointObservation> LinkPoints(int link, const std::vector<double>& x, double robust) {
+  std::vector<PointObservation> out;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> g(0, 1);
+  for (const auto& m : measure::ProjectModelPoints(Rover(), Cam(), x.data())) {
+    if (m.link != link) continue;
+    camera::BearingMeasurement obs;
+    EXPECT_TRUE(camera::PixelToBearing(Cam(), m.pixel + Vec2d(g(rng), g(rng)),
+                                       Mat2d(Eigen::Vector2d(0.3, 0.5).asDiagonal()), &obs));
+    PointObservation o;
+    EXPECT_TRUE(MakeSphereObservation(obs, robust, &o));
+    o.p_in_link = m.p_in_link;
+    out.push_back(o);
+  }
+  return out;
+}
+
+// The GradientChecker differentiates numerically by Ridders' method from a first step of
+// 1e-2 |x|; whitened residuals (1 / sigma ~ 1e4 per radian) with a Cauchy loss curve on that
+// scale, so the first step is taken smaller.
+void ExpectGradientsOk(const ceres::CostFunction& cost, std::vector<double*> params) {
+  ceres::NumericDiffOptions nd;
+  nd.ridders_relative_initial_step_size = 1e-5;
+  const std::vector<const ceres::Manifold*>* no_manifolds = nullptr;
+  ceres::GradientChecker checker(&cost, no_manifolds, nd);
+  ceres::GradientChecker::ProbeResults results;
+  EXPECT_TRUE(checker.Probe(params.data(), 1e-6, &results)) << results.error_log;
+}
+
+TEST(Costs, LinkBearingsGradients) {
+  std::vector<double> x = StateAt(2.1);
+  auto kin = std::make_shared<KinematicsCache>(Rover());
+  for (const char* name : {"front_axle", "rear_steer_link", "wheel_fl"}) {
+    const int l = Rover().LinkIndex(name);
+    for (const double robust : {0.0, 1.0}) {
+      SCOPED_TRACE(std::string(name) + " robust " + std::to_string(robust));
+      std::vector<PointObservation> pts;
+      pts = LinkPoints(l, x, robust);
+      ASSERT_FALSE(pts.empty()) << name;
+      LinkBearingsCost cost(std::make_shared<KinematicsCache>(Rover()), Rover().cam_from_mount, l,
+                            pts);
+      ExpectGradientsOk(cost, {x.data()});
+    }
+  }
+}
+
+TEST(Costs, WheelFlowGradients) {
+  std::vector<double> x = StateAt(2.1), xp = StateAt(2.0);
+  std::mt19937_64 rng(3);
+  ProjectOptions po;
+  po.flow_sigma_px = 0.5;
+  const auto f = Project(Rover(), Cam(), x, &xp, 1, 0, po, rng);
+  for (const char* wheel : {"wheel_fl", "wheel_rr"}) {
+    const int l = Rover().LinkIndex(wheel), j = Rover().JointIndex(wheel);
+    for (const double robust : {0.0, 2.0}) {
+      SCOPED_TRACE(std::string(wheel) + " robust " + std::to_string(robust));
+      std::vector<FlowObservation> tracks;
+      for (const auto& m : f.measurements) {
+        if (m.type != MeasurementType::kFlow || m.link != l) continue;
+        FlowObservation o;
+        ASSERT_TRUE(MakeSphereObservation(m.obs, robust, &o));
+        o.bearing_prev = m.bearing_prev;
+        o.radius = Rover().links[std::size_t(l)].wheel->radius;
+        tracks.push_back(o);
+      }
+      ASSERT_GE(tracks.size(), 10u);
+      WheelFlowCost cost(std::make_shared<KinematicsCache>(Rover()),
+                         std::make_shared<KinematicsCache>(Rover()), Rover().cam_from_mount, j,
+                         tracks);
+      ExpectGradientsOk(cost, {x.data(), xp.data()});
+    }
+  }
+}
+
+TEST(Costs, PriorAndProcessGradients) {
+  const int n = 4;
+  Eigen::VectorXd mean(n), delta(n), sigma(n);
+  mean << 0.1, -0.2, 0.3, 1.0;
+  delta << 0.01, 0.02, -0.03, 0.2;
+  sigma << 0.1, 0.2, 0.05, 1.0;
+  Eigen::MatrixXd L = Eigen::MatrixXd::Random(n, n);
+  L = L.triangularView<Eigen::Upper>();
+  L.diagonal().array() += 3;
+  std::vector<double> a = {0.3, 0.1, -0.4, 2.0}, b = {0.2, 0.0, -0.2, 1.5};
+  GaussianPriorCost prior(mean, L);
+  ExpectGradientsOk(prior, {a.data()});
+  ProcessCost process(delta, sigma);
+  ExpectGradientsOk(process, {a.data(), b.data()});
+}
+
+TEST(Costs, RobustifiedResidualGradients) {
+  // A small cost with the in-block Cauchy loss, through the GradientChecker.
+  struct Cost : ceres::CostFunction {
+    Cost() {
+      set_num_residuals(2);
+      mutable_parameter_block_sizes()->push_back(2);
+    }
+    bool Evaluate(double const* const* x, double* r, double** J) const override {
+      const double t = x[0][0], u = x[0][1];
+      r[0] = 5 * std::sin(t) + 1 + u;
+      r[1] = -3 * t * t + u * u;
+      double* j = J ? J[0] : nullptr;
+      if (j) {
+        j[0] = 5 * std::cos(t);
+        j[1] = 1;
+        j[2] = -6 * t;
+        j[3] = 2 * u;
+      }
+      RobustifyInPlace(1.0, r, j, 2);
+      return true;
+    }
+  } cost;
+  for (const double t : {0.0, 0.3, 1.0}) {
+    std::vector<double> x = {t, 0.7};
+    ExpectGradientsOk(cost, {x.data()});
+  }
+}
+
+TEST(Costs, RobustResidualIsTheCauchyCost) {
+  for (const double s : {0.01, 1.0, 25.0, 1e4}) {
+    double r[2] = {std::sqrt(s) * 0.6, std::sqrt(s) * 0.8};
+    RobustifyInPlace(2.0, r, nullptr, 0);
+    EXPECT_NEAR(r[0] * r[0] + r[1] * r[1], 4.0 * std::log1p(s / 4.0), 1e-12 * (1 + s));
+  }
+}
+
+TEST(Costs, RayCylinderFindsTheNearSide) {
+  // A camera 0.5 m above a wheel (cylinder about x, radius 0.1) looking straight down.
+  Rigid3d cam_from_wheel;
+  cam_from_wheel.R = kinematics::RotationAboutAxis(Vec3d::UnitX(), kPi);
+  cam_from_wheel.t = Vec3d(0, 0, 0.5);
+  Vec3d p;
+  bool grazing = true;
+  ASSERT_TRUE(RayCylinder(cam_from_wheel, Vec3d::UnitZ(), 0.1, &p, &grazing));
+  EXPECT_FALSE(grazing);
+  EXPECT_NEAR(p[2], 0.1, 1e-12);  // the top of the wheel
+  EXPECT_NEAR(p[1], 0.0, 1e-12);
+  ASSERT_TRUE(RayCylinder(cam_from_wheel, Vec3d(0, 0.5, 1).normalized(), 0.1, &p, &grazing));
+  EXPECT_TRUE(grazing);  // passes beside the wheel: the nearest point, on the cylinder
+  EXPECT_NEAR(std::hypot(p[1], p[2]), 0.1, 1e-12);
+  EXPECT_FALSE(RayCylinder(cam_from_wheel, -Vec3d::UnitZ(), 0.1, &p));  // points away
+}
+
+// Runs frames 0..k-1 of the drive through an estimator.
+template <typename Est>
+std::vector<StateEstimate> RunDrive(
+    Est& est, int frames, const ProjectOptions& po, std::uint64_t seed,
+    const std::function<void(int, measure::FrameMeasurements*)>& edit = nullptr) {
+  std::mt19937_64 rng(seed);
+  std::vector<StateEstimate> out;
+  std::vector<double> prev;
+  for (int k = 0; k < frames; ++k) {
+    const std::vector<double> x = StateAt(0.1 * k);
+    auto f = Project(Rover(), Cam(), x, k > 0 ? &prev : nullptr, k * kPeriod, (k - 1) * kPeriod, po,
+                     rng);
+    if (edit) edit(k, &f);
+    out.push_back(est.Estimate(f));
+    prev = x;
+  }
+  return out;
+}
+
+TEST(JointEstimator, ExactMeasurementsGiveTheExactState) {
+  JointEstimator est(Rover());
+  ProjectOptions po;
+  po.sigma_px = 0;
+  po.correction_sigma_px = 0;
+  po.flow_sigma_px = 0;
+  const auto estimates = RunDrive(est, 6, po, 1);
+  for (std::size_t k = 0; k < estimates.size(); ++k) {
+    const StateEstimate& e = estimates[k];
+    ASSERT_TRUE(e.status.estimated) << e.status.message;
+    EXPECT_TRUE(e.status.covariance_ok);
+    const std::vector<double> x = StateAt(0.1 * double(k));
+    for (int s = 0; s < Rover().num_states(); ++s) {
+      EXPECT_TRUE(e.observed[std::size_t(s)]) << k << " " << Rover().state_names[std::size_t(s)];
+      EXPECT_NEAR(e.state[s], x[std::size_t(s)], 1e-6)
+          << "frame " << k << " " << Rover().state_names[std::size_t(s)];
+      EXPECT_GT(e.covariance(s, s), 0);
+    }
+  }
+  EXPECT_TRUE(estimates[0].status.initialised);
+  EXPECT_FALSE(estimates[1].status.initialised);
+  EXPECT_GT(estimates[1].status.used[3], 100);  // flow tracks used
+}
+
+TEST(SequentialEstimator, ExactMeasurementsGiveTheExactState) {
+  SequentialEstimator est(Rover());
+  ProjectOptions po;
+  po.sigma_px = 0;
+  po.correction_sigma_px = 0;
+  po.flow_sigma_px = 0;
+  const auto estimates = RunDrive(est, 6, po, 1);
+  for (std::size_t k = 0; k < estimates.size(); ++k) {
+    const std::vector<double> x = StateAt(0.1 * double(k));
+    for (int s = 0; s < Rover().num_states(); ++s)
+      EXPECT_NEAR(estimates[k].state[s], x[std::size_t(s)], 1e-6)
+          << "frame " << k << " " << Rover().state_names[std::size_t(s)];
+  }
+}
+
+TEST(SequentialEstimator, WheelAngleFollowsTheFlowBetweenCorrectionMarkers) {
+  SequentialEstimator est(Rover());
+  ProjectOptions po;
+  po.flow_sigma_px = 0;
+  const int wl = Rover().LinkIndex("wheel_fl"), s = Rover().StateIndex("wheel_fl");
+  // Correction markers only in the first frame: afterwards the angle is the flow's integral.
+  const auto estimates = RunDrive(est, 8, po, 2, [&](int k, measure::FrameMeasurements* f) {
+    if (k == 0) return;
+    auto& ms = f->measurements;
+    ms.erase(
+        std::remove_if(ms.begin(), ms.end(),
+                       [](const auto& m) { return m.type == MeasurementType::kCorrectionMarker; }),
+        ms.end());
+  });
+  (void)wl;
+  for (std::size_t k = 0; k < estimates.size(); ++k)
+    EXPECT_NEAR(estimates[k].state[s], StateAt(0.1 * double(k))[std::size_t(s)], 2e-3) << k;
+  // Variance grows with every frame of flow.
+  EXPECT_GT(estimates[7].covariance(s, s), estimates[2].covariance(s, s));
+}
+
+TEST(SequentialEstimator, RefusesARoverItCannotPlace) {
+  kinematics::RoverModel r = Rover();
+  for (auto& l : r.links)
+    if (l.name == "front_steer_link") l.colour_markers.clear();
+  EXPECT_THROW(
+      {
+        try {
+          SequentialEstimator est(r);
+        } catch (const UnsupportedError& e) {
+          EXPECT_NE(std::string(e.what()).find("front_steer"), std::string::npos) << e.what();
+          throw;
+        }
+      },
+      UnsupportedError);
+}
+
+// Normalised estimation error squared of every joint over seeds and frames: its mean must lie
+// within the chi-square bounds for the number of samples.
+TEST(JointEstimator, NoisyMeasurementsLandInsideTheReportedCovariance) {
+  const int seeds = 12, frames = 25, n = Rover().num_states();
+  ProjectOptions po;
+  po.sigma_px = 0.3;
+  po.correction_sigma_px = 0.5;
+  po.flow_sigma_px = 0.3;
+  double nees_sum = 0;
+  int samples = 0;
+  std::vector<int> within_2sigma(std::size_t(n), 0);
+  for (int seed = 0; seed < seeds; ++seed) {
+    JointEstimator est(Rover());
+    const auto estimates = RunDrive(est, frames, po, 100 + std::uint64_t(seed));
+    for (int k = 0; k < frames; ++k) {
+      const StateEstimate& e = estimates[std::size_t(k)];
+      ASSERT_TRUE(e.status.estimated);
+      const std::vector<double> x = StateAt(0.1 * k);
+      Eigen::VectorXd err(n);
+      for (int s = 0; s < n; ++s) err[s] = e.state[s] - x[std::size_t(s)];
+      nees_sum += err.dot(e.covariance.ldlt().solve(err));
+      ++samples;
+      for (int s = 0; s < n; ++s)
+        if (std::abs(err[s]) <= 2 * e.sigma(s)) ++within_2sigma[std::size_t(s)];
+    }
+  }
+  // Frames of one run are correlated (the wheel angles integrate), so the bound is taken on the
+  // seeds alone: mean NEES per dof within 1 +- 3 sqrt(2 / (n * seeds)).
+  const double per_dof = nees_sum / samples / n;
+  const double tol = 3 * std::sqrt(2.0 / (n * seeds));
+  EXPECT_NEAR(per_dof, 1.0, tol) << "NEES per dof";
+  for (int s = 0; s < n; ++s) {
+    const double frac = double(within_2sigma[std::size_t(s)]) / samples;
+    EXPECT_GT(frac, 0.85) << Rover().state_names[std::size_t(s)];
+  }
+}
+
+TEST(JointEstimator, HiddenMarkersAreFlaggedAndCarried) {
+  JointEstimator est(Rover());
+  ProjectOptions po;
+  po.sigma_px = 0.2;
+  const int steer = Rover().StateIndex("front_steer");
+  const int link = Rover().LinkIndex("front_steer_link"), fl = Rover().LinkIndex("wheel_fl"),
+            fr = Rover().LinkIndex("wheel_fr");
+  // The steering linkage's markers vanish in frames 10..14, and with them everything on the
+  // front wheels (which turn with the steering and so would observe it).
+  const auto estimates = RunDrive(est, 20, po, 5, [&](int k, measure::FrameMeasurements* f) {
+    if (k < 10 || k >= 15) return;
+    auto& ms = f->measurements;
+    ms.erase(std::remove_if(
+                 ms.begin(), ms.end(),
+                 [&](const auto& m) { return m.link == link || m.link == fl || m.link == fr; }),
+             ms.end());
+  });
+  for (int k = 0; k < 20; ++k) {
+    const StateEstimate& e = estimates[std::size_t(k)];
+    ASSERT_TRUE(e.status.estimated) << k;
+    const bool hidden = k >= 10 && k < 15;
+    EXPECT_EQ(e.observed[std::size_t(steer)], !hidden) << "frame " << k;
+    EXPECT_EQ(e.observed[std::size_t(Rover().StateIndex("wheel_fl"))], !hidden) << "frame " << k;
+    EXPECT_TRUE(e.observed[std::size_t(Rover().StateIndex("front_axle_roll"))]) << k;
+    if (hidden) {
+      EXPECT_GT(e.covariance(steer, steer), estimates[std::size_t(k - 1)].covariance(steer, steer))
+          << "variance grows while carried, frame " << k;
+      // Carried by the constant-velocity prediction: close to the truth, and within its sigma.
+      const double err = e.state[steer] - StateAt(0.1 * k)[std::size_t(steer)];
+      EXPECT_LT(std::abs(err), 3 * e.sigma(steer) + 1e-3) << k;
+    }
+  }
+  EXPECT_LT(estimates[15].covariance(steer, steer), estimates[14].covariance(steer, steer) / 10);
+}
+
+TEST(JointEstimator, ADivergedSolveIsReportedAndTheNextFrameRecovers) {
+  JointEstimator est(Rover());
+  ProjectOptions po;
+  po.sigma_px = 0.2;
+  const auto estimates = RunDrive(est, 8, po, 9, [&](int k, measure::FrameMeasurements* f) {
+    if (k == 4) {
+      // Garbage: every tag corner's bearing turned half a radian, a NaN bearing besides.
+      for (auto& m : f->measurements)
+        if (m.type == MeasurementType::kTagCorner) {
+          m.obs.bearing = (kinematics::RotationAboutAxis(Vec3d::UnitX(), 0.5) * m.obs.bearing);
+          m.obs.tangent_basis = camera::TangentBasis(m.obs.bearing);
+        }
+      measure::Measurement nan = f->measurements.front();
+      nan.obs.bearing = Vec3d(std::nan(""), 0, 1);
+      f->measurements.push_back(nan);
+    }
+  });
+  EXPECT_FALSE(estimates[4].status.estimated);
+  EXPECT_NE(estimates[4].status.message.find("diverged"), std::string::npos)
+      << estimates[4].status.message;
+  ASSERT_TRUE(estimates[5].status.estimated) << estimates[5].status.message;
+  EXPECT_TRUE(estimates[5].status.initialised);
+  const std::vector<double> x = StateAt(0.5);
+  for (int s = 0; s < 6; ++s) {
+    EXPECT_TRUE(estimates[5].observed[std::size_t(s)]) << s;
+    EXPECT_LT(std::abs(estimates[5].state[s] - x[std::size_t(s)]), 4 * estimates[5].sigma(s)) << s;
+  }
+  // Wheels carried across the failure, then on track again.
+  for (int s = 6; s < 10; ++s)
+    EXPECT_NEAR(estimates[7].state[s], StateAt(0.7)[std::size_t(s)], 0.02);
+}
+
+TEST(JointEstimator, NoMeasurementsCarriesEveryJoint) {
+  JointEstimator est(Rover());
+  ProjectOptions po;
+  po.sigma_px = 0.2;
+  const auto estimates = RunDrive(est, 6, po, 4, [&](int k, measure::FrameMeasurements* f) {
+    if (k == 5) f->measurements.clear();
+  });
+  const StateEstimate& e = estimates[5];
+  ASSERT_TRUE(e.status.estimated);
+  for (int s = 0; s < Rover().num_states(); ++s) {
+    EXPECT_FALSE(e.observed[std::size_t(s)]) << s;
+    EXPECT_GT(e.covariance(s, s), estimates[4].covariance(s, s)) << s;
+  }
+}
+
+TEST(BindToModel, AMeasurementsFileRoundTripsToTheModelPoints) {
+  std::mt19937_64 rng(1);
+  const std::vector<double> x = StateAt(0.4), xp = StateAt(0.3);
+  const auto f = Project(Rover(), Cam(), x, &xp, 2, 1, ProjectOptions(), rng);
+  const std::string path = ::testing::TempDir() + "/bind.jsonl";
+  {
+    io::MeasurementsWriter w(path);
+    w.Append(f);
+    w.Close();
+  }
+  auto read = io::ReadMeasurements(path);
+  ASSERT_EQ(read.size(), 1u);
+  EXPECT_EQ(read[0].prev_timestamp_ns, 1);
+  read[0].measurements.push_back(read[0].measurements.front());
+  read[0].measurements.back().link_name = "no_such_link";
+  EXPECT_EQ(measure::BindToModel(Rover(), &read[0]), 1);
+  ASSERT_EQ(read[0].measurements.size(), f.measurements.size());
+  for (std::size_t i = 0; i < f.measurements.size(); ++i) {
+    EXPECT_EQ(read[0].measurements[i].link, f.measurements[i].link);
+    if (f.measurements[i].type != MeasurementType::kFlow) {
+      EXPECT_LT((read[0].measurements[i].p_in_link - f.measurements[i].p_in_link).norm(), 1e-12)
+          << f.measurements[i].id;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace optikin::estimate

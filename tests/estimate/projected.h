@@ -1,0 +1,114 @@
+// Measurements made by projecting the rover model (no rendering): every visible tag corner,
+// colour marker and correction marker, and flow tracks on tread points between two states, with
+// pixel noise of a given sigma (0: exact bearings). Shared by the estimator tests and benchmark.
+#pragma once
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "optikin/camera/sphere.h"
+#include "optikin/measure/measurer.h"
+
+namespace testing_projected {
+
+using optikin::Mat2d;
+using optikin::Vec2d;
+using optikin::Vec3d;
+namespace measure = optikin::measure;
+
+// A pixel measurement with noise: the bearing of the noisy pixel, and its covariance.
+inline bool Observe(const optikin::camera::Camera& cam, const Vec2d& uv_true, double sigma_px,
+                    std::mt19937_64& rng, optikin::camera::BearingMeasurement* obs, Vec2d* uv) {
+  std::normal_distribution<double> g(0, 1);
+  *uv = uv_true;
+  if (sigma_px > 0) *uv += sigma_px * Vec2d(g(rng), g(rng));
+  const double s = sigma_px > 0 ? sigma_px : 0.01;
+  if (!optikin::camera::PixelToBearing(cam, *uv, s * s * Mat2d::Identity(), obs)) return false;
+  return true;
+}
+
+struct ProjectOptions {
+  double sigma_px = 0;  // tags and colour markers
+  double correction_sigma_px = 0.5;
+  double flow_sigma_px = 0.2;
+  int tracks_per_wheel = 40;
+  bool correction = true;
+  bool flow = true;
+};
+
+// The frame at `state`; flow from `prev_state` (null: none) at time prev_t.
+inline measure::FrameMeasurements Project(const optikin::kinematics::RoverModel& rover,
+                                          const optikin::camera::Camera& cam,
+                                          const std::vector<double>& state,
+                                          const std::vector<double>* prev_state,
+                                          optikin::TimestampNs t, optikin::TimestampNs prev_t,
+                                          const ProjectOptions& o, std::mt19937_64& rng) {
+  measure::FrameMeasurements f;
+  f.timestamp_ns = t;
+  for (measure::Measurement m : measure::ProjectModelPoints(rover, cam, state.data())) {
+    if (m.type == measure::MeasurementType::kCorrectionMarker) {
+      if (!o.correction) continue;
+      const double s = o.correction_sigma_px > 0 ? o.correction_sigma_px : 0.01;
+      Vec2d uv;
+      if (!Observe(cam, m.pixel, o.correction_sigma_px, rng, &m.obs, &uv)) continue;
+      // The wheel angle the marker implies (exact, as a noiseless detector would give).
+      const int j = [&] {
+        for (std::size_t k = 0; k < rover.joints.size(); ++k)
+          if (rover.joint_child_link[k] == m.link) return int(k);
+        return -1;
+      }();
+      const double q = optikin::kinematics::JointValue(rover, j, state.data());
+      m.wheel_angle =
+          std::fmod(std::fmod(q, 2 * optikin::kPi) + 2 * optikin::kPi, 2 * optikin::kPi);
+      m.wheel_angle_sigma = s / 150.0;  // ~150 px per radian of tread at this range
+      f.measurements.push_back(m);
+      continue;
+    }
+    Vec2d uv;
+    if (!Observe(cam, m.pixel, o.sigma_px, rng, &m.obs, &uv)) continue;
+    m.pixel = uv;
+    f.measurements.push_back(m);
+  }
+  if (o.flow && prev_state) {
+    f.prev_timestamp_ns = prev_t;
+    std::vector<optikin::kinematics::Rigid3d> poses, prev_poses;
+    optikin::kinematics::ForwardKinematics(rover, state.data(), &poses);
+    optikin::kinematics::ForwardKinematics(rover, prev_state->data(), &prev_poses);
+    std::uniform_real_distribution<double> u01(0, 1);
+    for (std::size_t l = 0; l < rover.links.size(); ++l) {
+      if (!rover.links[l].wheel) continue;
+      const auto& w = *rover.links[l].wheel;
+      int made = 0;
+      for (int attempt = 0; attempt < 400 && made < o.tracks_per_wheel; ++attempt) {
+        const double phi = 2 * optikin::kPi * u01(rng), x = (u01(rng) - 0.5) * w.width * 0.9;
+        const Vec3d p(x, w.radius * std::sin(phi), w.radius * std::cos(phi));
+        const Vec3d n(0, std::sin(phi), std::cos(phi));
+        const auto cam_prev = rover.cam_from_mount * prev_poses[l];
+        const auto cam_cur = rover.cam_from_mount * poses[l];
+        const Vec3d a = cam_prev * p, b = cam_cur * p;
+        if ((cam_prev.R * n).dot(-a) < 0.3 * a.norm() || (cam_cur.R * n).dot(-b) < 0.3 * b.norm())
+          continue;
+        Vec2d uva, uvb;
+        if (!cam.Project(a, &uva) || !cam.Project(b, &uvb) || !cam.InImage(uva) ||
+            !cam.InImage(uvb))
+          continue;
+        measure::Measurement m;
+        m.type = measure::MeasurementType::kFlow;
+        m.link = int(l);
+        m.link_name = rover.links[l].name;
+        m.id = m.link_name + ":" + std::to_string(made);
+        m.pixel_prev = uva;
+        m.bearing_prev = a.normalized();
+        Vec2d uv;
+        if (!Observe(cam, uvb, o.flow_sigma_px, rng, &m.obs, &uv)) continue;
+        m.pixel = uv;
+        f.measurements.push_back(m);
+        ++made;
+      }
+    }
+  }
+  return f;
+}
+
+}  // namespace testing_projected
