@@ -16,12 +16,18 @@ add_library(optikin_kinematics STATIC kinematics/rover_model.cc)
 target_link_libraries(optikin_kinematics PUBLIC optikin_core)
 optikin_target_defaults(optikin_kinematics)
 
+# estimate: the per-frame joint estimator (Ceres) and the poster's sequential method. No OpenCV.
+add_library(optikin_estimate STATIC estimate/costs.cc estimate/joint_estimator.cc
+                                    estimate/kinematics_jacobian.cc estimate/sequential_estimator.cc)
+target_link_libraries(optikin_estimate PUBLIC optikin_camera optikin_kinematics Ceres::ceres)
+optikin_target_defaults(optikin_estimate)
+
 # io: reading and writing the calibration files users bring (OpenCV, Kalibr, ROS, Basalt,
 # OCamCalib) and rover model files. Parsers are private dependencies.
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
-add_library(optikin_io STATIC io/camera_io.cc io/log.cc io/measurements_io.cc io/rover_io.cc io/text.cc
+add_library(optikin_io STATIC io/camera_io.cc io/log.cc io/measurements_io.cc io/rover_io.cc io/states_io.cc io/text.cc
                               io/yaml_util.cc)
-target_link_libraries(optikin_io PUBLIC optikin_camera optikin_kinematics
+target_link_libraries(optikin_io PUBLIC optikin_camera optikin_kinematics optikin_estimate
                                  PRIVATE yaml-cpp nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 optikin_target_defaults(optikin_io)
 
@@ -40,12 +46,6 @@ target_link_libraries(optikin_measure PUBLIC optikin_camera optikin_kinematics
                                       PRIVATE apriltag::apriltag apriltag::apriltag-utils
                                               ${OpenCV_LIBS})
 optikin_target_defaults(optikin_measure)
-
-# estimate: the per-frame joint estimator (Ceres) and the poster's sequential method. No OpenCV.
-add_library(optikin_estimate STATIC estimate/costs.cc estimate/joint_estimator.cc
-                                    estimate/kinematics_jacobian.cc estimate/sequential_estimator.cc)
-target_link_libraries(optikin_estimate PUBLIC optikin_camera optikin_kinematics Ceres::ceres)
-optikin_target_defaults(optikin_estimate)
 
 add_library(optikin INTERFACE)
 target_link_libraries(optikin INTERFACE optikin_core optikin_camera optikin_kinematics optikin_io

@@ -60,8 +60,11 @@ inline void SphereResidual(const SphereObservation& o, const Vec3d& p_in_cam, do
   const Vec2d w = o.sqrt_info * e;
   r[0] = w[0];
   r[1] = w[1];
-  if (dr_dp)
-    *dr_dp = o.sqrt_info * o.basis.transpose() * (Mat3d::Identity() - u * u.transpose()) / norm;
+  if (dr_dp) {
+    // L B^T (I - u u^T) / |p| = (A - (A u) u^T) / |p| with A = L B^T.
+    const Mat23d A = o.sqrt_info * o.basis.transpose();
+    *dr_dp = (A - w * u.transpose()) / norm;
+  }
 }
 
 }  // namespace
@@ -82,25 +85,35 @@ bool LinkBearingsCost::Evaluate(double const* const* parameters, double* residua
   const KinematicsJacobian& kin = kin_->At(parameters[0]);
   const int n = kin.num_states();
   const Rigid3d& mount_from_link = kin.mount_from_link(link_);
+  const Rigid3d cam_from_link = cam_from_mount_ * mount_from_link;
   double* J = jacobians ? jacobians[0] : nullptr;
-  Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor> Jm(3, n);
+  // Only the states on the link's chain have non-zero columns.
+  const std::vector<int>& cols = kin.link_states(link_);
+  const int k = int(cols.size());
+  Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor, 3, kMaxStates> Jc(3, k);
+  Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor, 2, kMaxStates> Jr(2, k);
   for (std::size_t i = 0; i < points_.size(); ++i) {
     const PointObservation& o = points_[i];
-    const Vec3d p_in_mount = mount_from_link * o.p_in_link;
-    const Vec3d p_in_cam = cam_from_mount_ * p_in_mount;
+    const Vec3d p_in_cam = cam_from_link * o.p_in_link;
     if (!(p_in_cam.squaredNorm() > 0)) return false;
     double* r = residuals + 2 * i;
-    double* Ji = J ? J + 2 * i * std::size_t(n) : nullptr;
-    if (Ji) {
-      Mat23d dr_dp;
-      SphereResidual(o, p_in_cam, r, &dr_dp);
-      kin.PointJacobian(link_, p_in_mount, Jm.data());
-      Eigen::Map<Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor>>(Ji, 2, n) =
-          dr_dp * cam_from_mount_.R * Jm;
-    } else {
+    if (!J) {
       SphereResidual(o, p_in_cam, r, nullptr);
+      RobustifyInPlace(o.robust_scale, r, nullptr, 0);
+      continue;
     }
-    RobustifyInPlace(o.robust_scale, r, Ji, n);
+    Mat23d dr_dp;
+    SphereResidual(o, p_in_cam, r, &dr_dp);
+    kin.PointJacobianCompact(link_, mount_from_link * o.p_in_link, Jc.data());
+    const Mat23d dr_dpm = dr_dp * cam_from_mount_.R;
+    Jr.noalias() = dr_dpm * Jc;
+    RobustifyInPlace(o.robust_scale, r, Jr.data(), k);
+    double* Ji = J + 2 * i * std::size_t(n);
+    std::fill(Ji, Ji + 2 * n, 0.0);
+    for (int c = 0; c < k; ++c) {
+      Ji[cols[std::size_t(c)]] = Jr(0, c);
+      Ji[n + cols[std::size_t(c)]] = Jr(1, c);
+    }
   }
   return true;
 }
@@ -129,49 +142,64 @@ bool WheelFlowCost::Evaluate(double const* const* parameters, double* residuals,
   const int n = kin.num_states();
   const Rigid3d& mount_from_link = kin.mount_from_link(link_);
   const Rigid3d& mount_from_link_prev = prev.mount_from_link(link_);
-  const Rigid3d cam_from_link_prev = cam_from_mount_ * mount_from_link_prev;
+  const Rigid3d cam_from_link = cam_from_mount_ * mount_from_link;
+  // The camera centre in the previous link frame, and the bearing rotation into it.
+  const Rigid3d link_prev_from_cam = (cam_from_mount_ * mount_from_link_prev).Inverse();
+  const Mat3d R_link_prev_from_mount = mount_from_link_prev.R.transpose();
   const bool want_J = jacobians && (jacobians[0] || jacobians[1]);
-  Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor> Jm(3, n), Jq(3, n);
-  Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor> Jr(2, 2 * n);
+  // Only the states on the wheel's chain have non-zero columns, in both blocks.
+  const std::vector<int>& cols = kin.link_states(link_);
+  const int k = int(cols.size());
+  using Mat3k = Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor, 3, kMaxStates>;
+  Mat3k Jc(3, k), Jq(3, k), dm(3, k);
+  Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor, 2, 2 * kMaxStates> Jr(2, 2 * k);
+  const Vec3d o = link_prev_from_cam.t;
   for (std::size_t i = 0; i < tracks_.size(); ++i) {
-    const FlowObservation& o = tracks_[i];
-    Vec3d m;  // the material point, in the wheel link's frame
-    bool grazing = false;
-    if (!RayCylinder(cam_from_link_prev, o.bearing_prev, o.radius, &m, &grazing) || grazing)
-      return false;
-    const Vec3d p_in_mount = mount_from_link * m;
-    const Vec3d p_in_cam = cam_from_mount_ * p_in_mount;
+    const FlowObservation& obs = tracks_[i];
+    // The material point m: where the previous ray meets the cylinder (near side).
+    const Vec3d d = link_prev_from_cam.R * obs.bearing_prev;
+    const double qa = d[1] * d[1] + d[2] * d[2];
+    const double qb = o[1] * d[1] + o[2] * d[2];
+    const double qc = o[1] * o[1] + o[2] * o[2] - obs.radius * obs.radius;
+    const double disc = qb * qb - qa * qc;
+    if (!(qa > 1e-12) || !(disc >= 0)) return false;
+    const double s = (-qb - std::sqrt(disc)) / qa;
+    if (!(s > 0)) return false;
+    const Vec3d m = o + s * d;
+    const Vec3d p_in_cam = cam_from_link * m;
     double* r = residuals + 2 * i;
     if (!want_J) {
-      SphereResidual(o, p_in_cam, r, nullptr);
-      RobustifyInPlace(o.robust_scale, r, nullptr, 0);
+      SphereResidual(obs, p_in_cam, r, nullptr);
+      RobustifyInPlace(obs.robust_scale, r, nullptr, 0);
       continue;
     }
     Mat23d dr_dp;
-    SphereResidual(o, p_in_cam, r, &dr_dp);
+    SphereResidual(obs, p_in_cam, r, &dr_dp);
     const Mat23d dr_dpm = dr_dp * cam_from_mount_.R;
-    kin.PointJacobian(link_, p_in_mount, Jm.data());
-    Jr.leftCols(n) = dr_dpm * Jm;
+    kin.PointJacobianCompact(link_, mount_from_link * m, Jc.data());
+    Jr.leftCols(k).noalias() = dr_dpm * Jc;
     // d m / d prev_state: the hit q = c + s d is fixed in the mount frame while the link moves
     // (m = link_from_mount q, so dm = -R^T J_q dx), and s slides so that m stays on the
-    // cylinder (g . dm = 0 with g = (0, m_y, m_z)).
-    const Vec3d q_in_mount = mount_from_link_prev * m;
-    prev.PointJacobian(link_, q_in_mount, Jq.data());
-    const Mat3d Rt = mount_from_link_prev.R.transpose();
-    const Eigen::Matrix<double, 3, Eigen::Dynamic> dm_fixed = -(Rt * Jq);
-    const Vec3d dm_ds = Rt * (mount_from_cam_.R * o.bearing_prev);
-    const Vec3d g(0, m[1], m[2]);
-    const double g_ds = g.dot(dm_ds);
+    // cylinder (g . dm = 0 with g = (0, m_y, m_z)); dm/ds = d.
+    prev.PointJacobianCompact(link_, mount_from_link_prev * m, Jq.data());
+    dm.noalias() = -(R_link_prev_from_mount * Jq);
+    const double g_ds = m[1] * d[1] + m[2] * d[2];
     if (!(std::abs(g_ds) > 1e-12)) return false;
-    const Eigen::RowVectorXd ds = -(g.transpose() * dm_fixed) / g_ds;
-    const Eigen::Matrix<double, 3, Eigen::Dynamic> dm = dm_fixed + dm_ds * ds;
-    Jr.rightCols(n) = dr_dpm * mount_from_link.R * dm;
-    RobustifyInPlace(o.robust_scale, r, Jr.data(), 2 * n);
-    for (int k = 0; k < 2; ++k) {
-      if (jacobians[0])
-        for (int c = 0; c < n; ++c) jacobians[0][(2 * i + k) * n + c] = Jr(k, c);
-      if (jacobians[1])
-        for (int c = 0; c < n; ++c) jacobians[1][(2 * i + k) * n + c] = Jr(k, n + c);
+    for (int c = 0; c < k; ++c) {
+      const double ds = -(m[1] * dm(1, c) + m[2] * dm(2, c)) / g_ds;
+      dm.col(c) += d * ds;
+    }
+    const Mat23d dr_dm = dr_dpm * mount_from_link.R;
+    Jr.rightCols(k).noalias() = dr_dm * dm;
+    RobustifyInPlace(obs.robust_scale, r, Jr.data(), 2 * k);
+    for (int b = 0; b < 2; ++b) {
+      if (!jacobians[b]) continue;
+      double* Ji = jacobians[b] + 2 * i * std::size_t(n);
+      std::fill(Ji, Ji + 2 * n, 0.0);
+      for (int c = 0; c < k; ++c) {
+        Ji[cols[std::size_t(c)]] = Jr(0, b * k + c);
+        Ji[n + cols[std::size_t(c)]] = Jr(1, b * k + c);
+      }
     }
   }
   return true;

@@ -5,7 +5,13 @@
 #include <ceres/solver.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <map>
 
@@ -121,6 +127,7 @@ struct JointEstimator::Impl {
     Eigen::VectorXd x(n), x_prev(n), var_prior(n);
     ceres::Problem::Options popts;
     popts.enable_fast_removal = false;
+    popts.disable_all_safety_checks = true;  // the blocks are built here, checked by tests
     ceres::Problem problem(popts);
     if (start) {
       Eigen::VectorXd mean = Eigen::VectorXd::Zero(n);
@@ -213,6 +220,16 @@ struct JointEstimator::Impl {
         tracks[w->second].push_back(o);
         ++st.used[std::size_t(MeasurementType::kFlow)];
       }
+      for (auto& [joint, obs] : tracks) {
+        const std::size_t cap = std::size_t(opt.max_flow_tracks_per_wheel);
+        if (cap > 0 && obs.size() > cap) {
+          // Every k-th, so the kept tracks still span the visible tread.
+          std::vector<FlowObservation> kept;
+          for (std::size_t k = 0; k < cap; ++k) kept.push_back(obs[k * obs.size() / cap]);
+          st.used[std::size_t(MeasurementType::kFlow)] -= int(obs.size() - cap);
+          obs = std::move(kept);
+        }
+      }
       for (auto& [joint, obs] : tracks)
         problem.AddResidualBlock(
             new WheelFlowCost(kin, kin_prev, rover.cam_from_mount, joint, std::move(obs)), nullptr,
@@ -228,13 +245,18 @@ struct JointEstimator::Impl {
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
     so.max_num_iterations = opt.max_iterations;
-    so.function_tolerance = 1e-12;
-    so.gradient_tolerance = 1e-14;
-    so.parameter_tolerance = 1e-12;
+    so.function_tolerance = 1e-6;
+    so.gradient_tolerance = 1e-12;
+    so.parameter_tolerance = 1e-8;
     so.num_threads = 1;
     so.logging_type = ceres::SILENT;
+    // The start is the prediction, near the solution: let the first steps be Gauss-Newton.
+    so.initial_trust_region_radius = 1e8;
     ceres::Solver::Summary summary;
+    const auto t_solve = std::chrono::steady_clock::now();
     ceres::Solve(so, &problem, &summary);
+    const auto t_cov = std::chrono::steady_clock::now();
+    st.solve_ms = std::chrono::duration<double, std::milli>(t_cov - t_solve).count();
     st.iterations = int(summary.iterations.size()) - 1;
     st.final_cost = summary.final_cost;
     st.num_residuals = summary.num_residuals_reduced;
@@ -262,17 +284,56 @@ struct JointEstimator::Impl {
     }
 
     // Covariance of x: the marginal over x_prev.
-    ceres::Covariance::Options copt;
-    copt.algorithm_type = ceres::DENSE_SVD;
-    copt.num_threads = 1;
-    ceres::Covariance covariance(copt);
-    std::vector<std::pair<const double*, const double*>> blocks = {{x.data(), x.data()}};
-    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> C(n, n);
-    if (covariance.Compute(blocks, &problem) &&
-        covariance.GetCovarianceBlock(x.data(), x.data(), C.data()) && C.allFinite()) {
-      st.covariance_ok = true;
-      out.covariance = C;
-    } else {
+    // Covariance of x, the marginal over x_prev: the inverse of J^T J of the whitened (and
+    // robustified) residuals at the solution. J^T J is formed from the Jacobian Ceres evaluates
+    // and inverted through its eigen-decomposition, which also reveals rank: the prior keeps
+    // the problem full rank, and should it not be, ceres::Covariance (rank-revealing dense SVD)
+    // decides. `covariance_with_ceres` uses ceres::Covariance every frame (same result, ~10x
+    // the time; tests check they agree).
+    if (!opt.covariance_with_ceres) {  // (else straight to ceres::Covariance below)
+      ceres::Problem::EvaluateOptions eo;
+      eo.parameter_blocks = {x.data()};
+      if (!start) eo.parameter_blocks.push_back(x_prev.data());
+      eo.apply_loss_function = true;
+      eo.num_threads = 1;
+      ceres::CRSMatrix J;
+      if (problem.Evaluate(eo, nullptr, nullptr, nullptr, &J)) {
+        const int m = J.num_cols;
+        Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Jd =
+            Eigen::MatrixXd::Zero(J.num_rows, m);
+        for (int r = 0; r < J.num_rows; ++r)
+          for (int a = J.rows[std::size_t(r)]; a < J.rows[std::size_t(r) + 1]; ++a)
+            Jd(r, J.cols[std::size_t(a)]) = J.values[std::size_t(a)];
+        Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m, m);
+        H.selfadjointView<Eigen::Lower>().rankUpdate(Jd.transpose());
+        H = H.selfadjointView<Eigen::Lower>();
+        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H);
+        const Eigen::VectorXd ev = eig.eigenvalues();
+        if (eig.info() == Eigen::Success && ev.minCoeff() > 1e-14 * ev.maxCoeff() &&
+            ev.minCoeff() > 0) {
+          const Eigen::MatrixXd Hinv =
+              eig.eigenvectors() * ev.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
+          out.covariance = Hinv.topLeftCorner(n, n);
+          st.covariance_ok = out.covariance.allFinite();
+        }
+      }
+    }
+    if (!st.covariance_ok) {
+      std::vector<std::pair<const double*, const double*>> blocks = {{x.data(), x.data()}};
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> C(n, n);
+      ceres::Covariance::Options copt;
+      copt.algorithm_type = ceres::DENSE_SVD;
+      copt.num_threads = 1;
+      ceres::Covariance covariance(copt);
+      if (covariance.Compute(blocks, &problem) &&
+          covariance.GetCovarianceBlock(x.data(), x.data(), C.data()) && C.allFinite()) {
+        st.covariance_ok = true;
+        out.covariance = C;
+      }
+    }
+    st.covariance_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_cov).count();
+    if (!st.covariance_ok) {
       st.message = "covariance failed: reporting the prior's";
       out.covariance = var_prior.asDiagonal();
     }
@@ -295,6 +356,13 @@ struct JointEstimator::Impl {
     return out;
   }
 };
+
+void KeepHeapAllocated() {
+#if defined(__GLIBC__)
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  mallopt(M_MMAP_THRESHOLD, 64 << 20);
+#endif
+}
 
 JointEstimator::JointEstimator(const kinematics::RoverModel& rover, const JointOptions& options)
     : impl_(std::make_unique<Impl>(rover, options)) {}

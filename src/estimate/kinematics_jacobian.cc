@@ -4,6 +4,9 @@
 
 #include <algorithm>
 #include <cstring>
+#include <string>
+
+#include "optikin/core/error.h"
 
 namespace optikin::estimate {
 
@@ -11,6 +14,10 @@ using kinematics::JointType;
 using kinematics::Rigid3d;
 
 KinematicsJacobian::KinematicsJacobian(const kinematics::RoverModel& model) : model_(&model) {
+  if (model.num_states() > kMaxStates)
+    throw UnsupportedError("rover '" + model.name + "' has " + std::to_string(model.num_states()) +
+                           " state joints; the estimators handle at most " +
+                           std::to_string(kMaxStates));
   const std::size_t nj = model.joints.size();
   link_joints_.assign(model.links.size(), {});
   for (std::size_t j = 0; j < nj; ++j) {
@@ -27,6 +34,19 @@ KinematicsJacobian::KinematicsJacobian(const kinematics::RoverModel& model) : mo
       root = model.joint_mimic_source[std::size_t(root)];
     joint_state_[j] = model.joint_state_index[std::size_t(root)];
   }
+  link_states_.assign(model.links.size(), {});
+  link_joint_col_.assign(model.links.size(), {});
+  for (std::size_t l = 0; l < model.links.size(); ++l)
+    for (const int j : link_joints_[l]) {
+      const int s = joint_state_[std::size_t(j)];
+      auto& states = link_states_[l];
+      auto it = std::find(states.begin(), states.end(), s);
+      if (s >= 0 && it == states.end()) {
+        states.push_back(s);
+        it = states.end() - 1;
+      }
+      link_joint_col_[l].push_back(s < 0 ? -1 : int(it - states.begin()));
+    }
   poses_.assign(model.links.size(), Rigid3d::Identity());
   joint_frames_.assign(nj, Rigid3d::Identity());
   axes_.assign(nj, Vec3d::Zero());
@@ -77,6 +97,21 @@ void KinematicsJacobian::PointJacobian(int link, const Vec3d& p_in_mount, double
     if (s < 0) continue;
     const Vec3d d = JointDerivative(j, p_in_mount) * joint_rate_[std::size_t(j)];
     for (int r = 0; r < 3; ++r) J[r * n + s] += d[r];
+  }
+}
+
+void KinematicsJacobian::PointJacobianCompact(int link, const Vec3d& p_in_mount, double* J) const {
+  const std::size_t l = std::size_t(link);
+  const int k = int(link_states_[l].size());
+  std::fill(J, J + 3 * k, 0.0);
+  const auto& joints = link_joints_[l];
+  for (std::size_t i = 0; i < joints.size(); ++i) {
+    const int c = link_joint_col_[l][i];
+    if (c < 0) continue;
+    const Vec3d d = JointDerivative(joints[i], p_in_mount) * joint_rate_[std::size_t(joints[i])];
+    J[c] += d[0];
+    J[k + c] += d[1];
+    J[2 * k + c] += d[2];
   }
 }
 

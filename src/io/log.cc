@@ -1,5 +1,6 @@
 #include "optikin/io/log.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
@@ -213,6 +214,35 @@ Image ReadImage(const std::string& path) {
   im.height = rgb.rows;
   im.rgb.assign(rgb.data, rgb.data + std::size_t(rgb.total()) * 3);
   return im;
+}
+
+std::vector<double> InterpolateJoints(const JointTable& table,
+                                      const std::vector<std::string>& names, TimestampNs t) {
+  std::vector<double> q(names.size(), std::nan(""));
+  const auto& ts = table.timestamps_ns;
+  const long first_at_or_after = long(std::lower_bound(ts.begin(), ts.end(), t) - ts.begin());
+  for (std::size_t j = 0; j < names.size(); ++j) {
+    const auto it = std::find(table.joints.begin(), table.joints.end(), names[j]);
+    if (it == table.joints.end()) continue;
+    const std::size_t c = std::size_t(it - table.joints.begin());
+    // The readings either side of t: a binary search, then past empty cells.
+    long before = -1, after = -1;
+    for (long i = first_at_or_after; i < long(ts.size()); ++i)
+      if (!std::isnan(table.rows[std::size_t(i)][c])) {
+        after = i;
+        break;
+      }
+    if (after >= 0 && ts[std::size_t(after)] == t) before = after;
+    for (long i = first_at_or_after - 1; before < 0 && i >= 0; --i)
+      if (!std::isnan(table.rows[std::size_t(i)][c])) before = i;
+    if (before < 0 && after < 0) continue;
+    if (before < 0) before = after;
+    if (after < 0) after = before;
+    const double t0 = double(ts[std::size_t(before)]), t1 = double(ts[std::size_t(after)]);
+    const double v0 = table.rows[std::size_t(before)][c], v1 = table.rows[std::size_t(after)][c];
+    q[j] = t1 > t0 ? v0 + (v1 - v0) * (double(t) - t0) / (t1 - t0) : v0;
+  }
+  return q;
 }
 
 }  // namespace optikin::io

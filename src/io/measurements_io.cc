@@ -55,12 +55,9 @@ void MeasurementsWriter::Close() {
   closed_ = true;
 }
 
-std::vector<measure::FrameMeasurements> ReadMeasurements(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw IoError("cannot read " + path);
-  std::vector<measure::FrameMeasurements> out;
-  std::string line;
-  int n = 0;
+namespace {
+
+measure::FrameMeasurements ParseFrame(const std::string& path, int n, const std::string& line) {
   auto vec = [&](const json& j, const char* key, int size) {
     const json& a = j.at(key);
     if (!a.is_array() || int(a.size()) != size)
@@ -70,53 +67,72 @@ std::vector<measure::FrameMeasurements> ReadMeasurements(const std::string& path
     for (const json& x : a) v.push_back(x.get<double>());
     return v;
   };
-  while (std::getline(in, line)) {
-    ++n;
-    if (line.empty()) continue;
-    try {
-      const json j = json::parse(line);
-      measure::FrameMeasurements f;
-      f.timestamp_ns = j.at("timestamp_ns").get<TimestampNs>();
-      f.prev_timestamp_ns = j.value("prev_timestamp_ns", TimestampNs(0));
-      for (const json& e : j.at("measurements")) {
-        measure::Measurement m;
-        const std::string type = e.at("type").get<std::string>();
-        bool known = false;
-        for (auto t :
-             {measure::MeasurementType::kTagCorner, measure::MeasurementType::kColourMarker,
-              measure::MeasurementType::kCorrectionMarker, measure::MeasurementType::kFlow})
-          if (type == measure::TypeName(t)) {
-            m.type = t;
-            known = true;
-          }
-        if (!known)
-          throw InputError(
-              path, "line " + std::to_string(n) + ": type",
-              "expected tag_corner, colour_marker, correction_marker or flow, got '" + type + "'");
-        m.link_name = e.at("link").get<std::string>();
-        m.id = e.at("id").get<std::string>();
-        const auto p = vec(e, "pixel", 2), b = vec(e, "bearing", 3), c = vec(e, "cov_tangent", 4);
-        m.pixel = Vec2d(p[0], p[1]);
-        m.obs.bearing = Vec3d(b[0], b[1], b[2]);
-        m.obs.tangent_basis = camera::TangentBasis(m.obs.bearing);
-        m.obs.cov_tangent << c[0], c[1], c[2], c[3];
-        if (e.contains("pixel_prev")) {
-          const auto pp = vec(e, "pixel_prev", 2), bp = vec(e, "bearing_prev", 3);
-          m.pixel_prev = Vec2d(pp[0], pp[1]);
-          m.bearing_prev = Vec3d(bp[0], bp[1], bp[2]);
+  try {
+    const json j = json::parse(line);
+    measure::FrameMeasurements f;
+    f.timestamp_ns = j.at("timestamp_ns").get<TimestampNs>();
+    f.prev_timestamp_ns = j.value("prev_timestamp_ns", TimestampNs(0));
+    for (const json& e : j.at("measurements")) {
+      measure::Measurement m;
+      const std::string type = e.at("type").get<std::string>();
+      bool known = false;
+      for (auto t : {measure::MeasurementType::kTagCorner, measure::MeasurementType::kColourMarker,
+                     measure::MeasurementType::kCorrectionMarker, measure::MeasurementType::kFlow})
+        if (type == measure::TypeName(t)) {
+          m.type = t;
+          known = true;
         }
-        if (e.contains("wheel_angle")) {
-          m.wheel_angle = e.at("wheel_angle").get<double>();
-          m.wheel_angle_sigma = e.value("wheel_angle_sigma", 0.0);
-        }
-        f.measurements.push_back(std::move(m));
+      if (!known)
+        throw InputError(
+            path, "line " + std::to_string(n) + ": type",
+            "expected tag_corner, colour_marker, correction_marker or flow, got '" + type + "'");
+      m.link_name = e.at("link").get<std::string>();
+      m.id = e.at("id").get<std::string>();
+      const auto p = vec(e, "pixel", 2), b = vec(e, "bearing", 3), c = vec(e, "cov_tangent", 4);
+      m.pixel = Vec2d(p[0], p[1]);
+      m.obs.bearing = Vec3d(b[0], b[1], b[2]);
+      m.obs.tangent_basis = camera::TangentBasis(m.obs.bearing);
+      m.obs.cov_tangent << c[0], c[1], c[2], c[3];
+      if (e.contains("pixel_prev")) {
+        const auto pp = vec(e, "pixel_prev", 2), bp = vec(e, "bearing_prev", 3);
+        m.pixel_prev = Vec2d(pp[0], pp[1]);
+        m.bearing_prev = Vec3d(bp[0], bp[1], bp[2]);
       }
-      out.push_back(std::move(f));
-    } catch (const json::exception& e) {
-      throw InputError(path, "line " + std::to_string(n),
-                       std::string("expected a frame object: ") + e.what());
+      if (e.contains("wheel_angle")) {
+        m.wheel_angle = e.at("wheel_angle").get<double>();
+        m.wheel_angle_sigma = e.value("wheel_angle_sigma", 0.0);
+      }
+      f.measurements.push_back(std::move(m));
     }
+    return f;
+  } catch (const json::exception& e) {
+    throw InputError(path, "line " + std::to_string(n),
+                     std::string("expected a frame object: ") + e.what());
   }
+}
+
+}  // namespace
+
+MeasurementsReader::MeasurementsReader(const std::string& path) : path_(path), in_(path) {
+  if (!in_) throw IoError("cannot read " + path);
+}
+
+bool MeasurementsReader::Next(measure::FrameMeasurements* frame) {
+  std::string line;
+  while (std::getline(in_, line)) {
+    ++line_;
+    if (line.empty()) continue;
+    *frame = ParseFrame(path_, line_, line);
+    return true;
+  }
+  return false;
+}
+
+std::vector<measure::FrameMeasurements> ReadMeasurements(const std::string& path) {
+  MeasurementsReader reader(path);
+  std::vector<measure::FrameMeasurements> out;
+  measure::FrameMeasurements f;
+  while (reader.Next(&f)) out.push_back(std::move(f));
   return out;
 }
 

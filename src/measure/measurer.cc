@@ -526,8 +526,10 @@ struct Measurer::Impl {
         m.id = mk.name;
         m.p_in_link = mk.p_in_link;
         m.pixel = uv;
-        // Centroid noise: rim noise averaged over the area; floor for the rim's shape.
-        const double sigma = std::max(0.05, 0.6 / std::sqrt(double(area)));
+        // Centroid noise: rim noise averaged over the area; floor for the centroid's offset from
+        // the projected centre (perspective and lens), ~0.1 px on rendered logs (measured as the
+        // whitened error against the truth: chi2/dof 4.3 with a 0.05 px floor).
+        const double sigma = std::max(0.15, 0.6 / std::sqrt(double(area)));
         if (!FromPixel(cam, uv, sigma, &m.obs)) continue;
         fm->measurements.push_back(m);
       }
@@ -554,7 +556,10 @@ struct Measurer::Impl {
     double phi0 = 0;
     bool valid = false;
   };
-  std::vector<Unrolled> prev_unrolled;                 // per wheel, from the previous frame
+  std::vector<Unrolled> prev_unrolled;  // per wheel, from the previous frame
+  // Per wheel: tracks found in the previous frame. Without them the predicted rotation is not
+  // trusted (start-up: the wheel speed is not known yet) and the seed comes from a search.
+  mutable std::vector<int> last_tracks;
   std::vector<std::pair<double, double>> unroll_step;  // per wheel: dphi [rad], dx [m]
   std::vector<int> unroll_rows;                        // per wheel: rows of its grid
 
@@ -777,7 +782,7 @@ struct Measurer::Impl {
       if (!cam.Project(Vec3d(T * TreadPoint(w, phi, x)), &m.pixel)) continue;
       // Centroid noise in cells (about pixels), and the same as an angle.
       const double area = stats.at<int>(best, cv::CC_STAT_AREA);
-      const double sigma_cells = std::max(0.3, 2.0 / std::sqrt(area));
+      const double sigma_cells = std::max(0.2, 1.2 / std::sqrt(area));
       if (!FromPixel(cam, m.pixel, sigma_cells, &m.obs)) continue;
       // The marker (material angle a) is seen at phi = a + sign * theta.
       double theta = std::remainder(PhiSign(w) * (phi - cm.angle), 2 * kPi);
@@ -786,6 +791,55 @@ struct Measurer::Impl {
       m.wheel_angle_sigma = sigma_cells * dphi;
       fm->measurements.push_back(m);
     }
+  }
+
+  // The row shift (material motion along the unrolled tread) that best matches the previous
+  // tread to this one: normalised cross-correlation of the cells both frames see, for integer
+  // shifts within +-range of `around`, refined by a parabola through the peak.
+  static double SearchRowShift(const Unrolled& prev, const Unrolled& cur, double around,
+                               int range) {
+    double best = -2, best_shift = around;
+    std::vector<double> score(std::size_t(2 * range + 1), -2);
+    const int c0 = int(std::lround(around));
+    for (int k = -range; k <= range; ++k) {
+      const int shift = c0 + k;
+      double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+      int n = 0;
+      for (int i = 0; i < prev.img.rows; i += 2) {
+        const int j = i + shift;
+        if (j < 0 || j >= cur.img.rows) continue;
+        const std::uint8_t *pa = prev.img.ptr<std::uint8_t>(i), *pb = cur.img.ptr<std::uint8_t>(j);
+        const std::uint8_t *ma = prev.seen.ptr<std::uint8_t>(i),
+                           *mb = cur.seen.ptr<std::uint8_t>(j);
+        for (int x = 0; x < prev.img.cols; x += 2) {
+          if (!ma[x] || !mb[x]) continue;
+          const double a = pa[x], b = pb[x];
+          sa += a;
+          sb += b;
+          saa += a * a;
+          sbb += b * b;
+          sab += a * b;
+          ++n;
+        }
+      }
+      if (n < 200) continue;
+      const double va = saa - sa * sa / n, vb = sbb - sb * sb / n;
+      if (!(va > 0 && vb > 0)) continue;
+      const double ncc = (sab - sa * sb / n) / std::sqrt(va * vb);
+      score[std::size_t(k + range)] = ncc;
+      if (ncc > best) {
+        best = ncc;
+        best_shift = shift;
+      }
+    }
+    const int kb = int(std::lround(best_shift)) - c0 + range;
+    if (best > -2 && kb > 0 && kb < 2 * range) {
+      const double l = score[std::size_t(kb - 1)], c = score[std::size_t(kb)],
+                   r = score[std::size_t(kb + 1)];
+      const double den = l - 2 * c + r;
+      if (l > -2 && r > -2 && den < 0) best_shift += 0.5 * (l - r) / den;
+    }
+    return best_shift;
   }
 
   void Flow(const std::vector<Unrolled>& treads, const std::vector<Rigid3d>& poses,
@@ -803,7 +857,14 @@ struct Measurer::Impl {
       const Rigid3d prev_cam_from_zero = CamFromWheelZero(prev_poses, w);
       // The seed: a material point moves along the rows by the predicted rotation.
       const double dtheta = state[w.state] - prev_state[std::size_t(w.state)];
-      const double row_shift = (prev.phi0 - cur.phi0 + PhiSign(w) * dtheta) / unroll_step[wi].first;
+      double row_shift = (prev.phi0 - cur.phi0 + PhiSign(w) * dtheta) / unroll_step[wi].first;
+      if (last_tracks.size() != wheels.size()) last_tracks.assign(wheels.size(), 0);
+      if (last_tracks[wi] == 0) {
+        // Up to 0.8 rad of wheel rotation either way of the prediction.
+        const int range = std::min(int(0.8 / unroll_step[wi].first), cur.img.rows / 2);
+        row_shift = SearchRowShift(prev, cur, row_shift, range);
+      }
+      last_tracks[wi] = 0;
       // Features only where the window is seen now and, moved by the predicted rotation, will
       // still be seen in this frame.
       cv::Mat mask, cur_inner;
@@ -877,8 +938,12 @@ struct Measurer::Impl {
         }
         G(1, 0) = G(0, 1);
         if (!(G.determinant() > 1e-6)) continue;
-        const double noise = std::max(1.5, 1.25 * double(err[i]));  // [DN]
-        const Mat2d cov_cell = noise * noise * G.inverse() + 0.05 * 0.05 * Mat2d::Identity();
+        // Image noise from the residual LK leaves (with a floor), over the structure tensor, plus
+        // a floor for the tread's departure from a plain cylinder (grousers). Scaled on rendered
+        // logs so the whitened error against the truth has chi2/dof ~1 (it was 3.3 with 1.25 x
+        // err, floor 1.5 DN and 0.05 cells).
+        const double noise = std::max(2.5, 2.0 * double(err[i]));  // [DN]
+        const Mat2d cov_cell = noise * noise * G.inverse() + 0.15 * 0.15 * Mat2d::Identity();
         Vec2d du, dv;
         if (!pixel(cam_from_zero, cur, b[i].x + 0.5, b[i].y, &du) ||
             !pixel(cam_from_zero, cur, b[i].x, b[i].y + 0.5, &dv))
@@ -893,6 +958,7 @@ struct Measurer::Impl {
         if (!camera::PixelToBearing(cam, m.pixel, J * cov_cell * J.transpose(), &m.obs)) continue;
         if (!cam.Unproject(m.pixel_prev, &m.bearing_prev)) continue;
         fm->measurements.push_back(m);
+        ++last_tracks[wi];
       }
     }
   }
@@ -953,6 +1019,7 @@ FrameMeasurements Measurer::Measure(const Image& rgb, TimestampNs timestamp_ns,
 
 void Measurer::Reset() {
   impl_->prev_unrolled.clear();
+  impl_->last_tracks.clear();
   impl_->prev_state.clear();
 }
 

@@ -259,7 +259,7 @@ TEST(JointEstimator, ExactMeasurementsGiveTheExactState) {
   }
   EXPECT_TRUE(estimates[0].status.initialised);
   EXPECT_FALSE(estimates[1].status.initialised);
-  EXPECT_GT(estimates[1].status.used[3], 100);  // flow tracks used
+  EXPECT_GE(estimates[1].status.used[3], 60);  // flow tracks used (at most 20 per wheel)
 }
 
 TEST(SequentialEstimator, ExactMeasurementsGiveTheExactState) {
@@ -430,6 +430,55 @@ TEST(JointEstimator, NoMeasurementsCarriesEveryJoint) {
   for (int s = 0; s < Rover().num_states(); ++s) {
     EXPECT_FALSE(e.observed[std::size_t(s)]) << s;
     EXPECT_GT(e.covariance(s, s), estimates[4].covariance(s, s)) << s;
+  }
+}
+
+TEST(JointEstimator, OneMarkerOfEachPairHiddenInAThirdOfTheFrames) {
+  // Shadows: in a random 30% of frames one colour marker of each pair (and, on the axles, the
+  // tag beside it) is gone. Every frame must still get an estimate, every joint observed.
+  JointEstimator est(Rover());
+  ProjectOptions po;
+  po.sigma_px = 0.2;
+  std::mt19937_64 coin(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  int hidden_frames = 0;
+  const auto estimates = RunDrive(est, 60, po, 12, [&](int, measure::FrameMeasurements* f) {
+    if (u(coin) >= 0.3) return;
+    ++hidden_frames;
+    auto& ms = f->measurements;
+    ms.erase(std::remove_if(ms.begin(), ms.end(),
+                            [](const auto& m) {
+                              return m.id.find("_left") != std::string::npos ||
+                                     m.id.rfind("0:", 0) == 0 || m.id.rfind("2:", 0) == 0;
+                            }),
+             ms.end());
+  });
+  EXPECT_GT(hidden_frames, 10);
+  for (int k = 0; k < 60; ++k) {
+    const StateEstimate& e = estimates[std::size_t(k)];
+    ASSERT_TRUE(e.status.estimated) << k;
+    const std::vector<double> x = StateAt(0.1 * k);
+    for (int s = 0; s < 6; ++s) {
+      EXPECT_TRUE(e.observed[std::size_t(s)]) << k << " " << s;
+      EXPECT_LT(std::abs(e.state[s] - x[std::size_t(s)]), 4 * e.sigma(s) + 1e-5) << k << " " << s;
+    }
+  }
+}
+
+TEST(JointEstimator, CovarianceAgreesWithCeresCovariance) {
+  JointOptions with_ceres;
+  with_ceres.covariance_with_ceres = true;
+  JointEstimator a(Rover()), b(Rover(), with_ceres);
+  ProjectOptions po;
+  po.sigma_px = 0.2;
+  const auto ea = RunDrive(a, 5, po, 21), eb = RunDrive(b, 5, po, 21);
+  for (int k = 0; k < 5; ++k) {
+    ASSERT_TRUE(ea[std::size_t(k)].status.covariance_ok && eb[std::size_t(k)].status.covariance_ok);
+    const Eigen::MatrixXd& A = ea[std::size_t(k)].covariance;
+    const Eigen::MatrixXd& B = eb[std::size_t(k)].covariance;
+    for (int i = 0; i < A.rows(); ++i)
+      for (int j = 0; j < A.cols(); ++j)
+        EXPECT_NEAR(A(i, j), B(i, j), 1e-6 * std::sqrt(B(i, i) * B(j, j))) << k << " " << i << j;
   }
 }
 

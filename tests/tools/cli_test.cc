@@ -4,11 +4,17 @@
 #include <unistd.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <string>
 
+#include "optikin/io/states_io.h"
+
 namespace {
+
+namespace io = optikin::io;
 
 struct Result {
   int code;
@@ -105,6 +111,55 @@ TEST(Cli, MeasureWritesOneLinePerFrameAndSkipsACorruptFrame) {
   EXPECT_NE(r.out.find("3 frames (1 skipped)"), std::string::npos) << r.out;
   EXPECT_EQ(CountLines(std::filesystem::path(out) / "measurements.jsonl"), 2);
   r = RunOptikin("measure " + log.string() + " --out " + out + " --predict sometimes");
+  EXPECT_EQ(r.code, 2) << r.out;
+  std::filesystem::remove_all(log);
+  std::filesystem::remove_all(out);
+}
+
+TEST(Cli, EstimateWritesOneRowPerFrameForBothMethods) {
+  const auto log =
+      std::filesystem::temp_directory_path() / ("optikin_cli_estimate_" + std::to_string(getpid()));
+  const auto out = std::filesystem::path(log.string() + "_out");
+  std::filesystem::remove_all(log);
+  std::filesystem::remove_all(out);
+  Result r = RunOptikin("synth --preset short --duration 1.2 --fps 5 --out " + log.string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = RunOptikin("estimate " + log.string() + " --out " + out.string() +
+                 " --method both --write-measurements");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("against the truth"), std::string::npos) << r.out;
+  for (const char* suffix : {"", "_sequential"}) {
+    const auto states = io::ReadStates((out / (std::string("states") + suffix + ".csv")).string());
+    ASSERT_EQ(states.timestamps_ns.size(), 6u) << suffix;
+    ASSERT_EQ(states.joints.size(), 10u);
+    for (std::size_t i = 0; i < 6; ++i) {
+      EXPECT_NE(states.status[i], "failed") << suffix << " row " << i;
+      for (std::size_t j = 0; j < 10; ++j) {
+        EXPECT_TRUE(std::isfinite(states.values[i][j])) << suffix << " " << states.joints[j];
+        EXPECT_GT(states.sigmas[i][j], 0) << suffix << " " << states.joints[j];
+      }
+    }
+    EXPECT_EQ(CountLines(out / (std::string("covariance") + suffix + ".jsonl")), 6);
+  }
+  EXPECT_TRUE(std::filesystem::exists(out / "truth_summary.json"));
+  // Again from the measurements file, with one frame's line missing: that row is empty.
+  const auto measurements = out / "measurements.jsonl";
+  {
+    std::ifstream in(measurements);
+    std::ofstream cut(out / "cut.jsonl");
+    std::string line;
+    for (int i = 0; std::getline(in, line); ++i)
+      if (i != 3) cut << line << '\n';
+  }
+  r = RunOptikin("estimate " + log.string() + " --out " + (out / "again").string() +
+                 " --measurements " + (out / "cut.jsonl").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto again = io::ReadStates((out / "again" / "states.csv").string());
+  ASSERT_EQ(again.timestamps_ns.size(), 6u);
+  EXPECT_EQ(again.status[3], "no_measurements");
+  EXPECT_TRUE(std::isnan(again.values[3][0]));
+  EXPECT_TRUE(std::isfinite(again.values[4][0]));
+  r = RunOptikin("estimate " + log.string() + " --out " + out.string() + " --method guess");
   EXPECT_EQ(r.code, 2) << r.out;
   std::filesystem::remove_all(log);
   std::filesystem::remove_all(out);

@@ -10,5 +10,6 @@ void RegisterCameraCommands(CLI::App& app);
 void RegisterDemoCommand(CLI::App& app);
 void RegisterSynthCommand(CLI::App& app);
 void RegisterMeasureCommand(CLI::App& app);
+void RegisterEstimateCommand(CLI::App& app);
 
 }  // namespace optikin::tools

@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   optikin::tools::RegisterDemoCommand(app);
   optikin::tools::RegisterSynthCommand(app);
   optikin::tools::RegisterMeasureCommand(app);
+  optikin::tools::RegisterEstimateCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -25,39 +25,6 @@ struct MeasureArgs {
   bool overlay = false;
 };
 
-// Joint values at time t, each linearly interpolated between its nearest readings (empty cells
-// skipped); a joint with no reading gets 0.
-std::vector<double> Interpolate(const io::JointTable& table, const std::vector<std::string>& names,
-                                TimestampNs t) {
-  std::vector<double> q(names.size(), 0.0);
-  for (std::size_t j = 0; j < names.size(); ++j) {
-    const auto it = std::find(table.joints.begin(), table.joints.end(), names[j]);
-    if (it == table.joints.end()) continue;
-    const std::size_t c = std::size_t(it - table.joints.begin());
-    // The readings either side of t (time stamps increase): a binary search, then past empty
-    // cells. Per frame this is O(log rows), not a scan of a long log's table.
-    const auto& ts = table.timestamps_ns;
-    const long first_at_or_after = long(std::lower_bound(ts.begin(), ts.end(), t) - ts.begin());
-    long before = -1, after = -1;
-    for (long i = first_at_or_after; i < long(ts.size()); ++i)
-      if (!std::isnan(table.rows[std::size_t(i)][c])) {
-        after = i;
-        break;
-      }
-    if (after >= 0 && ts[std::size_t(after)] == t) before = after;
-    for (long i = first_at_or_after - 1; before < 0 && i >= 0; --i)
-      if (!std::isnan(table.rows[std::size_t(i)][c])) before = i;
-    if (before < 0 && after < 0) continue;
-    if (before < 0) before = after;
-    if (after < 0) after = before;
-    const double t0 = double(table.timestamps_ns[std::size_t(before)]);
-    const double t1 = double(table.timestamps_ns[std::size_t(after)]);
-    const double v0 = table.rows[std::size_t(before)][c], v1 = table.rows[std::size_t(after)][c];
-    q[j] = t1 > t0 ? v0 + (v1 - v0) * (double(t) - t0) / (t1 - t0) : v0;
-  }
-  return q;
-}
-
 void DrawCross(Image* im, const Vec2d& uv, const std::array<std::uint8_t, 3>& rgb, int r) {
   const int u = int(std::lround(uv[0])), v = int(std::lround(uv[1]));
   for (int d = -r; d <= r; ++d) {
@@ -104,7 +71,11 @@ void Run(const MeasureArgs& a) {
       continue;
     }
     std::vector<double> q;
-    if (table) q = Interpolate(*table, setup.rover.state_names, t);
+    if (table) {
+      q = io::InterpolateJoints(*table, setup.rover.state_names, t);
+      for (double& v : q)
+        if (std::isnan(v)) v = 0;  // a joint the table never reads: its zero
+    }
     measure::FrameMeasurements fm;
     try {
       fm = measurer.Measure(im, t, table ? q.data() : nullptr);

@@ -20,6 +20,7 @@ struct FrameStatus {
   int iterations = 0;
   double final_cost = 0;  // 1/2 sum of squared whitened (robustified) residuals
   int num_residuals = 0;
+  double solve_ms = 0, covariance_ms = 0;  // wall time of the solve and of the covariance
   // Measurements used, by MeasurementType (tag corners, colour, correction markers, flow).
   std::array<int, 4> used = {0, 0, 0, 0};
   std::string message;  // why there is no estimate, or what went wrong; empty when all is well

@@ -35,13 +35,26 @@ struct JointOptions {
   double correction_robust_scale = 3.0;
   double flow_robust_scale = 3.0;
   bool use_tags = true, use_colour = true, use_correction = true, use_flow = true;
+  // Flow tracks used per wheel and frame, spread over those measured (0: all). Each track
+  // costs solve time; beyond ~20 the wheel angle gains little (their errors share the tread's
+  // departure from the cylinder model).
+  int max_flow_tracks_per_wheel = 20;
   int max_iterations = 30;
   // A joint is reported unobserved when this frame's measurements shrink its variance by less
   // than this fraction of the prior's.
   double observed_min_reduction = 0.1;
+  // Compute the covariance with ceres::Covariance (DENSE_SVD) every frame instead of inverting
+  // J^T J directly (the same matrix; ~10x slower, kept for cross-checks).
+  bool covariance_with_ceres = false;
   // A solve whose final cost per residual exceeds this is taken as diverged.
   double max_cost_per_residual = 100;
 };
+
+// Tells the C library's allocator to keep freed memory instead of returning it to the kernel
+// after each frame (glibc trims the heap top past 128 kB by default; the next frame then pays
+// the page faults again: a quarter of the time per frame, measured). Process-wide; call once
+// from a program that runs the estimator at camera rate. A no-op elsewhere than glibc.
+void KeepHeapAllocated();
 
 class JointEstimator {
  public:

@@ -10,8 +10,15 @@
 
 namespace optikin::estimate {
 
+// The most state joints the estimators handle (their per-point Jacobians live on the stack).
+constexpr int kMaxStates = 32;
+// A 3 x num_states Jacobian without heap allocation.
+using PointJacobianMatrix =
+    Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor, 3, kMaxStates>;
+
 class KinematicsJacobian {
  public:
+  // Throws UnsupportedError for a rover of more than kMaxStates state joints.
   explicit KinematicsJacobian(const kinematics::RoverModel& model);
 
   // Recomputes every pose and joint axis for `state` (model.num_states() values).
@@ -35,6 +42,11 @@ class KinematicsJacobian {
   // J (3 x num_states, row-major: J[r * num_states + c]). Every entry is written.
   void PointJacobian(int link, const Vec3d& p_in_mount, double* J) const;
 
+  // The states a link's pose depends on (each once, in chain order).
+  const std::vector<int>& link_states(int link) const { return link_states_[std::size_t(link)]; }
+  // PointJacobian restricted to link_states(link): 3 x k, row-major (J[r * k + c]).
+  void PointJacobianCompact(int link, const Vec3d& p_in_mount, double* J) const;
+
   // Derivative of a point on `link` with respect to one joint's value, in the mount frame.
   Vec3d JointDerivative(int joint, const Vec3d& p_in_mount) const;
 
@@ -44,9 +56,11 @@ class KinematicsJacobian {
   bool valid_ = false;
   std::vector<kinematics::Rigid3d> poses_, joint_frames_;
   std::vector<Vec3d> axes_;
-  std::vector<std::vector<int>> link_joints_;  // movable joints from the mount to each link
-  std::vector<int> joint_state_;               // the state a joint's value depends on, or -1
-  std::vector<double> joint_rate_;             // d q_joint / d state[joint_state_]
+  std::vector<std::vector<int>> link_joints_;     // movable joints from the mount to each link
+  std::vector<std::vector<int>> link_states_;     // the states those joints depend on
+  std::vector<std::vector<int>> link_joint_col_;  // per link joint: its column in link_states_
+  std::vector<int> joint_state_;                  // the state a joint's value depends on, or -1
+  std::vector<double> joint_rate_;                // d q_joint / d state[joint_state_]
 };
 
 }  // namespace optikin::estimate

@@ -48,6 +48,12 @@ struct Log {
 // the file and line, IoError for an unreadable folder.
 Log ReadLog(const std::string& dir);
 
+// The joints `names` at time t, each linearly interpolated between its nearest readings in the
+// table (empty cells skipped; held constant beyond the first and last). A joint without any
+// reading, or not in the table, gets NaN.
+std::vector<double> InterpolateJoints(const JointTable& table,
+                                      const std::vector<std::string>& names, TimestampNs t);
+
 std::vector<CameraFrame> ReadCameraIndex(const std::string& path);
 void WriteCameraIndex(const std::string& path, const std::vector<CameraFrame>& frames);
 JointTable ReadJointTable(const std::string& path);

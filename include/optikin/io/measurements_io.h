@@ -34,4 +34,17 @@ class MeasurementsWriter {
 // Reads a measurements.jsonl file. Throws InputError naming the file and line.
 std::vector<measure::FrameMeasurements> ReadMeasurements(const std::string& path);
 
+// Reads one frame at a time (memory stays flat however long the file).
+class MeasurementsReader {
+ public:
+  explicit MeasurementsReader(const std::string& path);  // throws IoError
+  // The next frame; false at the end. Throws InputError naming the file and line.
+  bool Next(measure::FrameMeasurements* frame);
+
+ private:
+  std::string path_;
+  std::ifstream in_;
+  int line_ = 0;
+};
+
 }  // namespace optikin::io
