@@ -56,6 +56,7 @@ struct JointEstimator::Impl {
   bool have_prev = false;
   StateEstimate prev;
   Eigen::VectorXd velocity;
+  std::vector<bool> velocity_known;
   bool have_carry = false;  // the last good estimate, kept across a failure
   StateEstimate carry;
   Eigen::VectorXd carry_velocity;
@@ -83,6 +84,7 @@ struct JointEstimator::Impl {
       upper[std::size_t(s)] = joint.upper - joint.zero_offset;
     }
     velocity = Eigen::VectorXd::Zero(n);
+    velocity_known.assign(std::size_t(n), false);
   }
 
   double RateSigma(int s) const {
@@ -93,6 +95,16 @@ struct JointEstimator::Impl {
         return opt.wheel_rate_sigma;
       default:
         return opt.angle_rate_sigma;
+    }
+  }
+  double MaxRate(int s) const {
+    switch (kind[std::size_t(s)]) {
+      case Kind::kLength:
+        return opt.max_length_rate;
+      case Kind::kWheel:
+        return opt.max_wheel_rate;
+      default:
+        return opt.max_angle_rate;
     }
   }
   double InitialSigma(int s) const {
@@ -124,7 +136,7 @@ struct JointEstimator::Impl {
     st.initialised = start;
 
     // Parameters and the prior.
-    Eigen::VectorXd x(n), x_prev(n), var_prior(n);
+    Eigen::VectorXd x(n), x_prev(n), var_prior(n), process_sigma = Eigen::VectorXd::Zero(n);
     ceres::Problem::Options popts;
     popts.enable_fast_removal = false;
     popts.disable_all_safety_checks = true;  // the blocks are built here, checked by tests
@@ -151,12 +163,14 @@ struct JointEstimator::Impl {
       x_prev = prev.state;
       Eigen::VectorXd delta = velocity * dt, sigma(n);
       for (int s = 0; s < n; ++s) {
-        sigma[s] = std::max(RateSigma(s) * dt, 1e-9);
+        sigma[s] =
+            std::max((velocity_known[std::size_t(s)] ? RateSigma(s) : MaxRate(s)) * dt, 1e-9);
         var_prior[s] = prev.covariance(s, s) + sigma[s] * sigma[s];
       }
       problem.AddResidualBlock(new GaussianPriorCost(prev.state, SqrtInformation(prev.covariance)),
                                nullptr, x_prev.data());
       problem.AddResidualBlock(new ProcessCost(delta, sigma), nullptr, x.data(), x_prev.data());
+      process_sigma = sigma;
       x = prev.state + delta;
       Clamp(&x);
     }
@@ -220,6 +234,50 @@ struct JointEstimator::Impl {
         tracks[w->second].push_back(o);
         ++st.used[std::size_t(MeasurementType::kFlow)];
       }
+      KinematicsJacobian at_guess(rover);
+      at_guess.Update(x.data());
+      for (auto it = tracks.begin(); it != tracks.end();) {
+        bool keep = int(it->second.size()) >= opt.min_flow_tracks_per_wheel;
+        if (keep) {
+          // The rotation the tracks imply: each previous ray meets the cylinder at the previous
+          // estimate, this frame's ray at the prediction; the angle between, about the axis.
+          const int j = it->first, l = rover.joint_child_link[std::size_t(j)];
+          const int s = rover.joint_state_index[std::size_t(j)];
+          const double sign = rover.joints[std::size_t(j)].axis[0] > 0 ? 1.0 : -1.0;
+          const Rigid3d cam_from_link_prev = rover.cam_from_mount * at_prev.mount_from_link(l);
+          const Rigid3d joint_from_mount_prev = at_prev.mount_from_joint(j).Inverse();
+          const Rigid3d cam_from_joint = rover.cam_from_mount * at_guess.mount_from_joint(j);
+          std::vector<double> implied;
+          for (const FlowObservation& o : it->second) {
+            Vec3d p_prev, p_now;
+            if (!RayCylinder(cam_from_link_prev, o.bearing_prev, o.radius, &p_prev) ||
+                !RayCylinder(cam_from_joint, o.basis.col(0).cross(o.basis.col(1)), o.radius,
+                             &p_now))
+              continue;
+            const Vec3d q = joint_from_mount_prev * (at_prev.mount_from_link(l) * p_prev);
+            implied.push_back(
+                std::remainder(std::atan2(p_now[2], p_now[1]) - std::atan2(q[2], q[1]), 2 * kPi) /
+                sign);
+          }
+          if (implied.empty()) {
+            keep = false;
+          } else {
+            std::nth_element(implied.begin(), implied.begin() + long(implied.size() / 2),
+                             implied.end());
+            const double median = implied[implied.size() / 2];
+            const double predicted = x[s] - x_prev[s];
+            keep = std::abs(median - predicted) <=
+                   std::max(opt.flow_gate_sigmas * process_sigma[s], opt.flow_gate_min);
+            if (!keep) ++st.flow_wheels_rejected;
+          }
+        }
+        if (!keep) {
+          st.used[std::size_t(MeasurementType::kFlow)] -= int(it->second.size());
+          it = tracks.erase(it);
+        } else {
+          ++it;
+        }
+      }
       for (auto& [joint, obs] : tracks) {
         const std::size_t cap = std::size_t(opt.max_flow_tracks_per_wheel);
         if (cap > 0 && obs.size() > cap) {
@@ -280,6 +338,7 @@ struct JointEstimator::Impl {
       }
       have_prev = false;
       velocity.setZero();
+      velocity_known.assign(std::size_t(n), false);
       return out;
     }
 
@@ -347,10 +406,19 @@ struct JointEstimator::Impl {
     }
     out.state = x;
     st.estimated = true;
-    velocity = start ? Eigen::VectorXd::Zero(n) : Eigen::VectorXd((x - prev.state) / dt);
-    if (start && have_carry)
-      for (int s = 0; s < n; ++s)
-        if (kind[std::size_t(s)] == Kind::kWheel) velocity[s] = carry_velocity[s];
+    // Velocity: from two observed frames in a row; otherwise the last one is kept (a carried
+    // joint moves on as it did), and after a start it is unknown.
+    for (int s = 0; s < n; ++s) {
+      const std::size_t i = std::size_t(s);
+      if (start) {
+        const bool carried_wheel = have_carry && kind[i] == Kind::kWheel;
+        velocity[s] = carried_wheel ? carry_velocity[s] : 0.0;
+        velocity_known[i] = carried_wheel;
+      } else if (out.observed[i] && prev.observed[i]) {
+        velocity[s] = std::clamp((x[s] - prev.state[s]) / dt, -MaxRate(s), MaxRate(s));
+        velocity_known[i] = true;
+      }
+    }
     prev = out;
     have_prev = true;
     return out;
@@ -383,6 +451,7 @@ void JointEstimator::Reset() {
   impl_->have_prev = false;
   impl_->have_carry = false;
   impl_->velocity.setZero();
+  impl_->velocity_known.assign(impl_->velocity_known.size(), false);
   impl_->nominal_period_ns = 0;
 }
 

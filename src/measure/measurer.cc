@@ -518,7 +518,32 @@ struct Measurer::Impl {
             sv += a * (box.y + y);
           }
         if (!(sw > 0)) continue;
-        const Vec2d uv(su / sw, sv / sw);
+        // The centroid of a disc's image is not the image of its centre (perspective and the
+        // lens shift it by up to ~0.2 px here, and the shift turns with the marker, so it biased
+        // the steering by ~0.5% of its angle). Remove the shift the predicted pose gives: the
+        // area centroid of the projected rim minus the projected centre.
+        Vec2d shift = Vec2d::Zero();
+        {
+          constexpr int kRim = 48;
+          std::array<Vec2d, kRim> rim;
+          bool ok = true;
+          for (int k = 0; k < kRim && ok; ++k) {
+            const double a = 2 * kPi * k / kRim;
+            ok = cam.Project(Vec3d(c + mk.radius * (std::cos(a) * e1 + std::sin(a) * e2)),
+                             &rim[std::size_t(k)]);
+          }
+          double area2 = 0;
+          Vec2d acc = Vec2d::Zero();
+          for (int k = 0; ok && k < kRim; ++k) {
+            const Vec2d& p = rim[std::size_t(k)] - uv_c;
+            const Vec2d& q = rim[std::size_t((k + 1) % kRim)] - uv_c;
+            const double cross = p[0] * q[1] - p[1] * q[0];
+            area2 += cross;
+            acc += cross * (p + q);
+          }
+          if (ok && std::abs(area2) > 1e-9) shift = acc / (3 * area2);
+        }
+        const Vec2d uv = Vec2d(su / sw, sv / sw) - shift;
         Measurement m;
         m.type = MeasurementType::kColourMarker;
         m.link = int(l);
@@ -529,7 +554,7 @@ struct Measurer::Impl {
         // Centroid noise: rim noise averaged over the area; floor for the centroid's offset from
         // the projected centre (perspective and lens), ~0.1 px on rendered logs (measured as the
         // whitened error against the truth: chi2/dof 4.3 with a 0.05 px floor).
-        const double sigma = std::max(0.15, 0.6 / std::sqrt(double(area)));
+        const double sigma = std::max(0.3, 0.6 / std::sqrt(double(area)));
         if (!FromPixel(cam, uv, sigma, &m.obs)) continue;
         fm->measurements.push_back(m);
       }
@@ -557,9 +582,11 @@ struct Measurer::Impl {
     bool valid = false;
   };
   std::vector<Unrolled> prev_unrolled;  // per wheel, from the previous frame
-  // Per wheel: tracks found in the previous frame. Without them the predicted rotation is not
-  // trusted (start-up: the wheel speed is not known yet) and the seed comes from a search.
+  // Per wheel: tracks found in the previous frame. With fewer than kFewTracks the predicted
+  // rotation is not trusted (start-up: the wheel speed is not known yet; or the estimate has
+  // drifted off a wheel it barely saw) and the seed comes from a search.
   mutable std::vector<int> last_tracks;
+  static constexpr int kFewTracks = 8;
   std::vector<std::pair<double, double>> unroll_step;  // per wheel: dphi [rad], dx [m]
   std::vector<int> unroll_rows;                        // per wheel: rows of its grid
 
@@ -859,7 +886,7 @@ struct Measurer::Impl {
       const double dtheta = state[w.state] - prev_state[std::size_t(w.state)];
       double row_shift = (prev.phi0 - cur.phi0 + PhiSign(w) * dtheta) / unroll_step[wi].first;
       if (last_tracks.size() != wheels.size()) last_tracks.assign(wheels.size(), 0);
-      if (last_tracks[wi] == 0) {
+      if (last_tracks[wi] < kFewTracks) {
         // Up to 0.8 rad of wheel rotation either way of the prediction.
         const int range = std::min(int(0.8 / unroll_step[wi].first), cur.img.rows / 2);
         row_shift = SearchRowShift(prev, cur, row_shift, range);

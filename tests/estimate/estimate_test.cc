@@ -7,6 +7,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <map>
 #include <random>
@@ -18,6 +20,7 @@
 #include "optikin/estimate/sequential_estimator.h"
 #include "optikin/io/measurements_io.h"
 #include "optikin/io/rover_io.h"
+#include "optikin/io/states_io.h"
 
 namespace optikin::estimate {
 namespace {
@@ -479,6 +482,64 @@ TEST(JointEstimator, CovarianceAgreesWithCeresCovariance) {
     for (int i = 0; i < A.rows(); ++i)
       for (int j = 0; j < A.cols(); ++j)
         EXPECT_NEAR(A(i, j), B(i, j), 1e-6 * std::sqrt(B(i, i) * B(j, j))) << k << " " << i << j;
+  }
+}
+
+TEST(KinematicsJacobian, RefusesARoverOfTooManyStates) {
+  kinematics::RoverModel r;
+  r.name = "centipede";
+  r.links.push_back({});
+  r.links[0].name = "mount";
+  for (int i = 0; i <= kMaxStates; ++i) {
+    kinematics::Link l;
+    l.name = "l" + std::to_string(i);
+    r.links.push_back(l);
+    kinematics::Joint j;
+    j.name = "j" + std::to_string(i);
+    j.type = kinematics::JointType::kPrismatic;
+    j.parent = i == 0 ? "mount" : "l" + std::to_string(i - 1);
+    j.child = l.name;
+    r.joints.push_back(j);
+    r.state_names.push_back(j.name);
+  }
+  ASSERT_EQ(r.Finalize(), "");
+  EXPECT_THROW(KinematicsJacobian kin(r), UnsupportedError);
+}
+
+TEST(StatesIo, WritesAndReadsBackAndNamesABadCell) {
+  const std::string dir = ::testing::TempDir() + "/optikin_states_io";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::vector<std::string> joints = {"a", "b"};
+  {
+    io::StatesWriter w(dir + "/states.csv", dir + "/cov.jsonl", joints);
+    StateEstimate e;
+    e.state = Eigen::Vector2d(0.5, -1.25);
+    e.covariance = Eigen::Vector2d(0.01, 0.04).asDiagonal();
+    e.observed = {true, false};
+    e.status.estimated = true;
+    w.Append(10, &e);
+    w.Append(20, nullptr, "no_measurements", "no line, for this frame");
+    EXPECT_FALSE(std::ifstream(dir + "/states.csv").good());  // only the .partial until Close
+    w.Close();
+  }
+  const io::StatesTable t = io::ReadStates(dir + "/states.csv");
+  ASSERT_EQ(t.timestamps_ns.size(), 2u);
+  EXPECT_EQ(t.joints, joints);
+  EXPECT_DOUBLE_EQ(t.values[0][1], -1.25);
+  EXPECT_DOUBLE_EQ(t.sigmas[0][1], 0.2);
+  EXPECT_TRUE(std::isnan(t.values[1][0]));
+  EXPECT_EQ(t.status[1], "no_measurements");
+  {
+    std::ofstream bad(dir + "/bad.csv");
+    bad << "#timestamp [ns],a,a_sigma,status\n10,zero,0.1,ok\n";
+  }
+  try {
+    io::ReadStates(dir + "/bad.csv");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("line 2: a: expected a number"), std::string::npos)
+        << e.what();
   }
 }
 

@@ -161,6 +161,8 @@ TEST(Cli, EstimateWritesOneRowPerFrameForBothMethods) {
   EXPECT_TRUE(std::isfinite(again.values[4][0]));
   r = RunOptikin("estimate " + log.string() + " --out " + out.string() + " --method guess");
   EXPECT_EQ(r.code, 2) << r.out;
+  r = RunOptikin("estimate " + log.string() + " --out " + out.string() + " --use tags,lasers");
+  EXPECT_EQ(r.code, 2) << r.out;
   std::filesystem::remove_all(log);
   std::filesystem::remove_all(out);
 }

@@ -34,6 +34,7 @@ struct EstimateArgs {
   std::string log, out, method = "joint", rover, camera, measurements;
   bool write_measurements = false;
   int flow_tracks = estimate::JointOptions().max_flow_tracks_per_wheel;
+  std::vector<std::string> use = {"tags", "colour", "correction", "flow"};
 };
 
 // Errors against the truth, per joint.
@@ -159,6 +160,13 @@ void Run(const EstimateArgs& a) {
     if (name == "joint") {
       estimate::JointOptions jo;
       jo.max_flow_tracks_per_wheel = a.flow_tracks;
+      auto uses = [&](const char* what) {
+        return std::find(a.use.begin(), a.use.end(), what) != a.use.end();
+      };
+      jo.use_tags = uses("tags");
+      jo.use_colour = uses("colour");
+      jo.use_correction = uses("correction");
+      jo.use_flow = uses("flow");
       m.joint = std::make_unique<estimate::JointEstimator>(rover, jo);
     } else
       m.sequential = std::make_unique<estimate::SequentialEstimator>(rover);
@@ -277,6 +285,11 @@ void RegisterEstimateCommand(CLI::App& app) {
   c->add_option("--flow-tracks", a->flow_tracks,
                 "Joint method: flow tracks used per wheel and frame (0: all measured)")
       ->check(CLI::NonNegativeNumber);
+  c->add_option("--use", a->use,
+                "Joint method: the measurement types to use (default all: tags colour correction "
+                "flow)")
+      ->check(CLI::IsMember({"tags", "colour", "correction", "flow"}))
+      ->delimiter(',');
   c->add_flag("--write-measurements", a->write_measurements,
               "Also write what the detectors saw to DIR/measurements.jsonl (for --measurements)");
   c->callback([a] { Run(*a); });

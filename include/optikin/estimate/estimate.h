@@ -23,6 +23,7 @@ struct FrameStatus {
   double solve_ms = 0, covariance_ms = 0;  // wall time of the solve and of the covariance
   // Measurements used, by MeasurementType (tag corners, colour, correction markers, flow).
   std::array<int, 4> used = {0, 0, 0, 0};
+  int flow_wheels_rejected = 0;  // wheels whose flow disagreed with the prediction (gated out)
   std::string message;  // why there is no estimate, or what went wrong; empty when all is well
 };
 

@@ -25,7 +25,18 @@ struct JointOptions {
   // prediction over a frame is rate_sigma * dt.
   double angle_rate_sigma = 0.5;    // [rad/s] revolute joints other than wheels (roll, steering)
   double length_rate_sigma = 0.05;  // [m/s] prismatic joints (axle height)
-  double wheel_rate_sigma = 2.0;    // [rad/s] wheel joints
+  double wheel_rate_sigma = 0.3;    // [rad/s] wheel joints (~4.5 rad/s^2 over a 0.1 s frame)
+  // Until a joint's velocity is known (after a start: two observed frames in a row), the
+  // prediction holds it still and the process noise is the largest rate expected instead.
+  double max_angle_rate = 1.0;   // [rad/s]
+  double max_length_rate = 0.1;  // [m/s]
+  double max_wheel_rate = 6.0;   // [rad/s] (0.66 m/s on 0.11 m wheels)
+  // A wheel's flow is used only if the rotation its tracks imply (their median, projected on
+  // the cylinder) lies within this many process sigmas of the predicted one, or within
+  // flow_gate_min [rad]: tracks that all locked onto a neighbouring grouser agree with each
+  // other, so the robust loss alone cannot reject them.
+  double flow_gate_sigmas = 5.0;
+  double flow_gate_min = 0.03;
   // The prior when starting afresh (around the sequential method's single-frame geometry).
   double initial_angle_sigma = 0.3;    // [rad]
   double initial_length_sigma = 0.03;  // [m]
@@ -39,6 +50,9 @@ struct JointOptions {
   // costs solve time; beyond ~20 the wheel angle gains little (their errors share the tread's
   // departure from the cylinder model).
   int max_flow_tracks_per_wheel = 20;
+  // A wheel with fewer flow tracks than this in a frame gets none: too few to outvote a wrong
+  // one (a neighbouring grouser), and the prediction carries the wheel instead.
+  int min_flow_tracks_per_wheel = 5;
   int max_iterations = 30;
   // A joint is reported unobserved when this frame's measurements shrink its variance by less
   // than this fraction of the prior's.
