@@ -350,22 +350,46 @@ struct JointEstimator::Impl {
     // decides. `covariance_with_ceres` uses ceres::Covariance every frame (same result, ~10x
     // the time; tests check they agree).
     if (!opt.covariance_with_ceres) {  // (else straight to ceres::Covariance below)
-      ceres::Problem::EvaluateOptions eo;
-      eo.parameter_blocks = {x.data()};
-      if (!start) eo.parameter_blocks.push_back(x_prev.data());
-      eo.apply_loss_function = true;
-      eo.num_threads = 1;
-      ceres::CRSMatrix J;
-      if (problem.Evaluate(eo, nullptr, nullptr, nullptr, &J)) {
-        const int m = J.num_cols;
-        Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Jd =
-            Eigen::MatrixXd::Zero(J.num_rows, m);
-        for (int r = 0; r < J.num_rows; ++r)
-          for (int a = J.rows[std::size_t(r)]; a < J.rows[std::size_t(r) + 1]; ++a)
-            Jd(r, J.cols[std::size_t(a)]) = J.values[std::size_t(a)];
-        Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m, m);
-        H.selfadjointView<Eigen::Lower>().rankUpdate(Jd.transpose());
-        H = H.selfadjointView<Eigen::Lower>();
+      // J^T J block by block, each cost function evaluated once at the solution (cheaper than
+      // Problem::Evaluate, which builds an evaluator for one call).
+      const int m = start ? n : 2 * n;
+      Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m, m);
+      std::vector<ceres::ResidualBlockId> ids;
+      problem.GetResidualBlocks(&ids);
+      bool evaluated = true;
+      std::vector<double> res, jac[2];
+      for (const ceres::ResidualBlockId id : ids) {
+        const ceres::CostFunction* f = problem.GetCostFunctionForResidualBlock(id);
+        std::vector<double*> blocks;
+        problem.GetParameterBlocksForResidualBlock(id, &blocks);
+        const int nr = f->num_residuals();
+        res.resize(std::size_t(nr));
+        double* J[2] = {nullptr, nullptr};
+        int offset[2] = {0, 0};
+        for (std::size_t b = 0; b < blocks.size(); ++b) {
+          jac[b].resize(std::size_t(nr * n));
+          J[b] = jac[b].data();
+          offset[b] = blocks[b] == x.data() ? 0 : n;
+        }
+        if (!f->Evaluate(blocks.data(), res.data(), J)) {
+          evaluated = false;
+          break;
+        }
+        for (std::size_t b = 0; b < blocks.size(); ++b) {
+          const Eigen::Map<
+              const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
+              Jb(J[b], nr, n);
+          for (std::size_t c = b; c < blocks.size(); ++c) {
+            const Eigen::Map<
+                const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
+                Jc(J[c], nr, n);
+            const Eigen::MatrixXd JtJ = Jb.transpose() * Jc;
+            H.block(offset[b], offset[c], n, n) += JtJ;
+            if (offset[c] != offset[b]) H.block(offset[c], offset[b], n, n) += JtJ.transpose();
+          }
+        }
+      }
+      if (evaluated) {
         Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H);
         const Eigen::VectorXd ev = eig.eigenvalues();
         if (eig.info() == Eigen::Success && ev.minCoeff() > 1e-14 * ev.maxCoeff() &&

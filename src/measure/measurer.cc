@@ -518,32 +518,7 @@ struct Measurer::Impl {
             sv += a * (box.y + y);
           }
         if (!(sw > 0)) continue;
-        // The centroid of a disc's image is not the image of its centre (perspective and the
-        // lens shift it by up to ~0.2 px here, and the shift turns with the marker, so it biased
-        // the steering by ~0.5% of its angle). Remove the shift the predicted pose gives: the
-        // area centroid of the projected rim minus the projected centre.
-        Vec2d shift = Vec2d::Zero();
-        {
-          constexpr int kRim = 48;
-          std::array<Vec2d, kRim> rim;
-          bool ok = true;
-          for (int k = 0; k < kRim && ok; ++k) {
-            const double a = 2 * kPi * k / kRim;
-            ok = cam.Project(Vec3d(c + mk.radius * (std::cos(a) * e1 + std::sin(a) * e2)),
-                             &rim[std::size_t(k)]);
-          }
-          double area2 = 0;
-          Vec2d acc = Vec2d::Zero();
-          for (int k = 0; ok && k < kRim; ++k) {
-            const Vec2d& p = rim[std::size_t(k)] - uv_c;
-            const Vec2d& q = rim[std::size_t((k + 1) % kRim)] - uv_c;
-            const double cross = p[0] * q[1] - p[1] * q[0];
-            area2 += cross;
-            acc += cross * (p + q);
-          }
-          if (ok && std::abs(area2) > 1e-9) shift = acc / (3 * area2);
-        }
-        const Vec2d uv = Vec2d(su / sw, sv / sw) - shift;
+        const Vec2d uv(su / sw, sv / sw);
         Measurement m;
         m.type = MeasurementType::kColourMarker;
         m.link = int(l);

@@ -22,3 +22,8 @@ target_link_libraries(optikin_estimate_bench PRIVATE optikin::optikin benchmark:
 target_include_directories(optikin_estimate_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_compile_definitions(optikin_estimate_bench PRIVATE OPTIKIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 optikin_target_defaults(optikin_estimate_bench)
+
+# Not a benchmark: checks the image layer's covariances against a synthetic log's truth.
+add_executable(optikin_measurement_chi2 measurement_chi2.cc)
+target_link_libraries(optikin_measurement_chi2 PRIVATE optikin::optikin)
+optikin_target_defaults(optikin_measurement_chi2)
