@@ -6,10 +6,6 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
-#if defined(__GLIBC__)
-#include <malloc.h>
-#endif
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -344,8 +340,9 @@ struct JointEstimator::Impl {
 
     // Covariance of x: the marginal over x_prev.
     // Covariance of x, the marginal over x_prev: the inverse of J^T J of the whitened (and
-    // robustified) residuals at the solution. J^T J is formed from the Jacobian Ceres evaluates
-    // and inverted through its eigen-decomposition, which also reveals rank: the prior keeps
+    // robustified) residuals at the solution. J^T J is formed from each block's Jacobian and
+    // inverted by Cholesky when clearly positive definite, else through its eigen-decomposition,
+    // which reveals rank: the prior keeps
     // the problem full rank, and should it not be, ceres::Covariance (rank-revealing dense SVD)
     // decides. `covariance_with_ceres` uses ceres::Covariance every frame (same result, ~10x
     // the time; tests check they agree).
@@ -390,15 +387,30 @@ struct JointEstimator::Impl {
         }
       }
       if (evaluated) {
-        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H);
-        const Eigen::VectorXd ev = eig.eigenvalues();
-        if (eig.info() == Eigen::Success && ev.minCoeff() > 1e-14 * ev.maxCoeff() &&
-            ev.minCoeff() > 0) {
-          const Eigen::MatrixXd Hinv =
-              eig.eigenvectors() * ev.cwiseInverse().asDiagonal() * eig.eigenvectors().transpose();
-          out.covariance = Hinv.topLeftCorner(n, n);
-          st.covariance_ok = out.covariance.allFinite();
+        // Cholesky when it is clearly positive definite (its pivots within 1e7 of each other,
+        // i.e. a condition number under ~1e14); otherwise the eigen-decomposition decides.
+        Eigen::LLT<Eigen::MatrixXd> llt(H);
+        bool done = false;
+        if (llt.info() == Eigen::Success) {
+          const Eigen::VectorXd d = llt.matrixLLT().diagonal();
+          if (d.minCoeff() > 1e-7 * d.maxCoeff()) {
+            out.covariance = llt.solve(Eigen::MatrixXd::Identity(m, m)).topLeftCorner(n, n).eval();
+            done = true;
+          }
         }
+        if (!done) {
+          Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H);
+          const Eigen::VectorXd ev = eig.eigenvalues();
+          if (eig.info() == Eigen::Success && ev.minCoeff() > 1e-14 * ev.maxCoeff() &&
+              ev.minCoeff() > 0) {
+            out.covariance = (eig.eigenvectors() * ev.cwiseInverse().asDiagonal() *
+                              eig.eigenvectors().transpose())
+                                 .topLeftCorner(n, n)
+                                 .eval();
+            done = true;
+          }
+        }
+        st.covariance_ok = done && out.covariance.allFinite();
       }
     }
     if (!st.covariance_ok) {
@@ -448,13 +460,6 @@ struct JointEstimator::Impl {
     return out;
   }
 };
-
-void KeepHeapAllocated() {
-#if defined(__GLIBC__)
-  mallopt(M_TRIM_THRESHOLD, 256 << 20);
-  mallopt(M_MMAP_THRESHOLD, 64 << 20);
-#endif
-}
 
 JointEstimator::JointEstimator(const kinematics::RoverModel& rover, const JointOptions& options)
     : impl_(std::make_unique<Impl>(rover, options)) {}

@@ -132,9 +132,4 @@ BENCHMARK(BM_SequentialEstimateFrame)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  optikin::estimate::KeepHeapAllocated();
-  benchmark::Initialize(&argc, argv);
-  benchmark::RunSpecifiedBenchmarks();
-  return 0;
-}
+BENCHMARK_MAIN();

@@ -16,6 +16,11 @@ if(OPTIKIN_SANITIZE)
   add_compile_options(-fsanitize=${OPTIKIN_SANITIZE} -fno-omit-frame-pointer
                       -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${OPTIKIN_SANITIZE})
+  # Eigen stops trusting malloc's alignment when it sees __SANITIZE_ADDRESS__ and then frees with
+  # its own offset scheme, while the (uninstrumented) Ceres library allocates plainly: Eigen
+  # objects made inside Ceres and freed here (ceres::GradientChecker::ProbeResults) crash. glibc
+  # malloc is 16-byte aligned on x86-64, all Eigen asks for here, so say so.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
   # GCC's flow analysis reports false maybe-uninitialized warnings in instrumented code (seen in
   # libstdc++'s std::function and Eigen): keep them as warnings there, not errors.
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")

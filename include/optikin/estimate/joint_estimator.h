@@ -64,12 +64,6 @@ struct JointOptions {
   double max_cost_per_residual = 100;
 };
 
-// Tells the C library's allocator to keep freed memory instead of returning it to the kernel
-// after each frame (glibc trims the heap top past 128 kB by default; the next frame then pays
-// the page faults again: a quarter of the time per frame, measured). Process-wide; call once
-// from a program that runs the estimator at camera rate. A no-op elsewhere than glibc.
-void KeepHeapAllocated();
-
 class JointEstimator {
  public:
   // Throws UnsupportedError when the sequential method (used to start) cannot handle the rover.
