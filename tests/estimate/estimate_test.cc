@@ -39,19 +39,7 @@ const io::RoverSetup& Rig() {
 const kinematics::RoverModel& Rover() { return Rig().rover; }
 const camera::Camera& Cam() { return Rig().camera; }
 
-// A smooth drive: every joint moving, wheels turning ~0.2 rad per 0.1 s frame.
-std::vector<double> StateAt(double t) {
-  return {0.08 * std::sin(0.7 * t),
-          0.015 * std::sin(0.5 * t + 1),
-          -0.06 * std::sin(0.6 * t + 2),
-          -0.01 * std::cos(0.4 * t),
-          0.2 * std::sin(0.3 * t),
-          -0.15 * std::sin(0.35 * t + 0.5),
-          0.1 + 1.9 * t,
-          0.2 + 2.0 * t,
-          0.15 + 1.85 * t,
-          0.25 + 2.05 * t};
-}
+using testing_projected::StateAt;  // the drive: every joint moving, wheels ~0.2 rad per frame
 constexpr TimestampNs kPeriod = 100'000'000;  // 10 frames/s
 
 TEST(KinematicsJacobian, MatchesNumericDerivatives) {
@@ -241,13 +229,18 @@ std::vector<StateEstimate> RunDrive(
   return out;
 }
 
-TEST(JointEstimator, ExactMeasurementsGiveTheExactState) {
-  JointEstimator est(Rover());
+// Exact bearings everywhere (the covariances stay those of 0.01 px).
+ProjectOptions Exact() {
   ProjectOptions po;
   po.sigma_px = 0;
   po.correction_sigma_px = 0;
   po.flow_sigma_px = 0;
-  const auto estimates = RunDrive(est, 6, po, 1);
+  return po;
+}
+
+TEST(JointEstimator, ExactMeasurementsGiveTheExactState) {
+  JointEstimator est(Rover());
+  const auto estimates = RunDrive(est, 6, Exact(), 1);
   for (std::size_t k = 0; k < estimates.size(); ++k) {
     const StateEstimate& e = estimates[k];
     ASSERT_TRUE(e.status.estimated) << e.status.message;
@@ -267,11 +260,7 @@ TEST(JointEstimator, ExactMeasurementsGiveTheExactState) {
 
 TEST(SequentialEstimator, ExactMeasurementsGiveTheExactState) {
   SequentialEstimator est(Rover());
-  ProjectOptions po;
-  po.sigma_px = 0;
-  po.correction_sigma_px = 0;
-  po.flow_sigma_px = 0;
-  const auto estimates = RunDrive(est, 6, po, 1);
+  const auto estimates = RunDrive(est, 6, Exact(), 1);
   for (std::size_t k = 0; k < estimates.size(); ++k) {
     const std::vector<double> x = StateAt(0.1 * double(k));
     for (int s = 0; s < Rover().num_states(); ++s)

@@ -28,6 +28,21 @@ inline bool Observe(const optikin::camera::Camera& cam, const Vec2d& uv_true, do
   return true;
 }
 
+// A smooth drive of the default rover (its 10 states), shared by the estimator tests and
+// benchmark: every joint moving, the wheels turning ~0.2 rad per 0.1 s frame.
+inline std::vector<double> StateAt(double t) {
+  return {0.08 * std::sin(0.7 * t),
+          0.015 * std::sin(0.5 * t + 1),
+          -0.06 * std::sin(0.6 * t + 2),
+          -0.01 * std::cos(0.4 * t),
+          0.2 * std::sin(0.3 * t),
+          -0.15 * std::sin(0.35 * t + 0.5),
+          0.1 + 1.9 * t,
+          0.2 + 2.0 * t,
+          0.15 + 1.85 * t,
+          0.25 + 2.05 * t};
+}
+
 struct ProjectOptions {
   double sigma_px = 0;  // tags and colour markers
   double correction_sigma_px = 0.5;

@@ -23,18 +23,7 @@ const io::RoverSetup& Rig() {
   return s;
 }
 
-std::vector<double> StateAt(double t) {
-  return {0.08 * std::sin(0.7 * t),
-          0.015 * std::sin(0.5 * t + 1),
-          -0.06 * std::sin(0.6 * t + 2),
-          -0.01 * std::cos(0.4 * t),
-          0.2 * std::sin(0.3 * t),
-          -0.15 * std::sin(0.35 * t + 0.5),
-          0.1 + 1.9 * t,
-          0.2 + 2.0 * t,
-          0.15 + 1.85 * t,
-          0.25 + 2.05 * t};
-}
+using testing_projected::StateAt;
 
 // 200 frames at 10 frames/s with realistic noise, made once.
 const std::vector<measure::FrameMeasurements>& Frames() {
