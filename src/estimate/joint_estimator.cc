@@ -346,6 +346,7 @@ struct JointEstimator::Impl {
     // the problem full rank, and should it not be, ceres::Covariance (rank-revealing dense SVD)
     // decides. `covariance_with_ceres` uses ceres::Covariance every frame (same result, ~10x
     // the time; tests check they agree).
+    Eigen::MatrixXd full;              // over (x, x_prev): also gives the motion's variance
     if (!opt.covariance_with_ceres) {  // (else straight to ceres::Covariance below)
       // J^T J block by block, each cost function evaluated once at the solution (cheaper than
       // Problem::Evaluate, which builds an evaluator for one call).
@@ -394,7 +395,7 @@ struct JointEstimator::Impl {
         if (llt.info() == Eigen::Success) {
           const Eigen::VectorXd d = llt.matrixLLT().diagonal();
           if (d.minCoeff() > 1e-7 * d.maxCoeff()) {
-            out.covariance = llt.solve(Eigen::MatrixXd::Identity(m, m)).topLeftCorner(n, n).eval();
+            full = llt.solve(Eigen::MatrixXd::Identity(m, m));
             done = true;
           }
         }
@@ -403,13 +404,12 @@ struct JointEstimator::Impl {
           const Eigen::VectorXd ev = eig.eigenvalues();
           if (eig.info() == Eigen::Success && ev.minCoeff() > 1e-14 * ev.maxCoeff() &&
               ev.minCoeff() > 0) {
-            out.covariance = (eig.eigenvectors() * ev.cwiseInverse().asDiagonal() *
-                              eig.eigenvectors().transpose())
-                                 .topLeftCorner(n, n)
-                                 .eval();
+            full = eig.eigenvectors() * ev.cwiseInverse().asDiagonal() *
+                   eig.eigenvectors().transpose();
             done = true;
           }
         }
+        if (done) out.covariance = full.topLeftCorner(n, n);
         st.covariance_ok = done && out.covariance.allFinite();
       }
     }
@@ -434,16 +434,27 @@ struct JointEstimator::Impl {
     }
     out.observed.assign(std::size_t(n), false);
     for (int s = 0; s < n; ++s) {
+      // Observed: its value, or its motion since the previous frame (flow on a wheel whose
+      // absolute angle is not known yet), is constrained beyond the prior.
+      bool motion = false;
+      if (!start && full.rows() == 2 * n) {
+        const double var_motion = full(s, s) + full(n + s, n + s) - 2 * full(s, n + s);
+        motion =
+            var_motion < (1 - opt.observed_min_reduction) * process_sigma[s] * process_sigma[s];
+      }
       out.observed[std::size_t(s)] =
           st.covariance_ok &&
-          out.covariance(s, s) < (1 - opt.observed_min_reduction) * var_prior[s];
+          (out.covariance(s, s) < (1 - opt.observed_min_reduction) * var_prior[s] || motion);
       if (!out.observed[std::size_t(s)] && !(out.covariance(s, s) > 0))
         out.covariance(s, s) = var_prior[s];  // never a zero variance for a carried joint
     }
     out.state = x;
     st.estimated = true;
     // Velocity: from two observed frames in a row; otherwise the last one is kept (a carried
-    // joint moves on as it did), and after a start it is unknown.
+    // joint moves on as it did), and after a start it is unknown. A carried wheel also follows
+    // the rover's acceleration: its speed scales with that of the wheels still observed (they
+    // roll on the same ground; steering changes their ratios slowly).
+    const Eigen::VectorXd velocity_before = velocity;
     for (int s = 0; s < n; ++s) {
       const std::size_t i = std::size_t(s);
       if (start) {
@@ -453,6 +464,22 @@ struct JointEstimator::Impl {
       } else if (out.observed[i] && prev.observed[i]) {
         velocity[s] = std::clamp((x[s] - prev.state[s]) / dt, -MaxRate(s), MaxRate(s));
         velocity_known[i] = true;
+      }
+    }
+    if (!start) {
+      double before = 0, after = 0;
+      for (int s = 0; s < n; ++s)
+        if (kind[std::size_t(s)] == Kind::kWheel && out.observed[std::size_t(s)] &&
+            prev.observed[std::size_t(s)]) {
+          before += velocity_before[s];
+          after += velocity[s];
+        }
+      if (std::abs(before) > 0.1) {
+        const double ratio = std::clamp(after / before, 0.5, 2.0);
+        for (int s = 0; s < n; ++s)
+          if (kind[std::size_t(s)] == Kind::kWheel && !out.observed[std::size_t(s)] &&
+              velocity_known[std::size_t(s)])
+            velocity[s] = std::clamp(velocity[s] * ratio, -MaxRate(s), MaxRate(s));
       }
     }
     prev = out;

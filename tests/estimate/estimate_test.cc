@@ -378,6 +378,45 @@ TEST(JointEstimator, HiddenMarkersAreFlaggedAndCarried) {
   EXPECT_LT(estimates[15].covariance(steer, steer), estimates[14].covariance(steer, steer) / 10);
 }
 
+TEST(JointEstimator, ACarriedWheelFollowsTheRoversAcceleration) {
+  // The rover speeds up (every wheel at 2 rad/s^2); wheel fl loses all its measurements in
+  // frames 10..15 and is carried. Its speed is scaled with the other wheels', one frame behind,
+  // so its drift from where it was last seen grows by a dt^2 = 0.02 rad a frame (its absolute
+  // angle may be unknown: no correction marker need have been seen); at its last own speed the
+  // drift would grow quadratically, to 0.42 rad by frame 15.
+  auto state_at = [](double t) {
+    std::vector<double> x = StateAt(t);
+    for (int s = 6; s < 10; ++s) x[std::size_t(s)] = 0.1 * s + 1.0 * t + 1.0 * t * t;
+    return x;
+  };
+  JointEstimator est(Rover());
+  ProjectOptions po;
+  po.sigma_px = 0.2;
+  std::mt19937_64 rng(31);
+  const int fl = Rover().LinkIndex("wheel_fl"), s = Rover().StateIndex("wheel_fl");
+  std::vector<double> prev;
+  double offset = 0;  // the error when the wheel was last seen
+  for (int k = 0; k < 16; ++k) {
+    const std::vector<double> x = state_at(0.1 * k);
+    auto f = Project(Rover(), Cam(), x, k > 0 ? &prev : nullptr, k * kPeriod, (k - 1) * kPeriod, po,
+                     rng);
+    if (k >= 10) {
+      auto& ms = f.measurements;
+      ms.erase(std::remove_if(ms.begin(), ms.end(), [&](const auto& m) { return m.link == fl; }),
+               ms.end());
+    }
+    const StateEstimate e = est.Estimate(f);
+    ASSERT_TRUE(e.status.estimated) << k;
+    const double err = e.state[s] - x[std::size_t(s)];
+    if (k == 9) offset = err;
+    if (k >= 10) {
+      EXPECT_FALSE(e.observed[std::size_t(s)]) << k;
+      EXPECT_LT(std::abs(err - offset), 0.02 + 0.025 * (k - 9)) << "frame " << k;
+    }
+    prev = x;
+  }
+}
+
 TEST(JointEstimator, ADivergedSolveIsReportedAndTheNextFrameRecovers) {
   JointEstimator est(Rover());
   ProjectOptions po;

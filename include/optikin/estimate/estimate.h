@@ -31,8 +31,10 @@ struct StateEstimate {
   TimestampNs timestamp_ns = 0;
   Eigen::VectorXd state;       // the rover's state vector (rad, m); wheel angles unwrapped
   Eigen::MatrixXd covariance;  // of `state`, in its order
-  // Per state: false when no measurement of this frame constrained it (it is carried by the
-  // prior; its variance is the prior's, grown by the process noise).
+  // Per state: false when no measurement of this frame constrained it or its motion since the
+  // previous frame (it is carried by the prediction; its variance is the prior's, grown by the
+  // process noise). A wheel whose absolute angle is not known yet but whose flow is seen is
+  // observed, with a large variance.
   std::vector<bool> observed;
   FrameStatus status;
 

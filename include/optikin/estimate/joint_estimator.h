@@ -54,8 +54,8 @@ struct JointOptions {
   // one (a neighbouring grouser), and the prediction carries the wheel instead.
   int min_flow_tracks_per_wheel = 5;
   int max_iterations = 30;
-  // A joint is reported unobserved when this frame's measurements shrink its variance by less
-  // than this fraction of the prior's.
+  // A joint is reported unobserved when this frame's measurements shrink neither its variance
+  // nor that of its motion since the previous frame by this fraction of the prior's.
   double observed_min_reduction = 0.1;
   // Compute the covariance with ceres::Covariance (DENSE_SVD) every frame instead of inverting
   // J^T J directly (the same matrix; ~10x slower, kept for cross-checks).
