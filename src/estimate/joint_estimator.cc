@@ -83,35 +83,20 @@ struct JointEstimator::Impl {
     velocity_known.assign(std::size_t(n), false);
   }
 
+  // The options that depend on a joint's kind (angle, length, wheel), picked once.
+  template <typename T>
+  T ByKind(int s, T angle, T length, T wheel) const {
+    const Kind k = kind[std::size_t(s)];
+    return k == Kind::kLength ? length : k == Kind::kWheel ? wheel : angle;
+  }
   double RateSigma(int s) const {
-    switch (kind[std::size_t(s)]) {
-      case Kind::kLength:
-        return opt.length_rate_sigma;
-      case Kind::kWheel:
-        return opt.wheel_rate_sigma;
-      default:
-        return opt.angle_rate_sigma;
-    }
+    return ByKind(s, opt.angle_rate_sigma, opt.length_rate_sigma, opt.wheel_rate_sigma);
   }
   double MaxRate(int s) const {
-    switch (kind[std::size_t(s)]) {
-      case Kind::kLength:
-        return opt.max_length_rate;
-      case Kind::kWheel:
-        return opt.max_wheel_rate;
-      default:
-        return opt.max_angle_rate;
-    }
+    return ByKind(s, opt.max_angle_rate, opt.max_length_rate, opt.max_wheel_rate);
   }
   double InitialSigma(int s) const {
-    switch (kind[std::size_t(s)]) {
-      case Kind::kLength:
-        return opt.initial_length_sigma;
-      case Kind::kWheel:
-        return opt.initial_wheel_sigma;
-      default:
-        return opt.initial_angle_sigma;
-    }
+    return ByKind(s, opt.initial_angle_sigma, opt.initial_length_sigma, opt.initial_wheel_sigma);
   }
   void Clamp(Eigen::VectorXd* x) const {
     for (int s = 0; s < n; ++s)
