@@ -193,7 +193,7 @@ void Run(const EstimateArgs& a) {
   bool have_pending = false, reader_done = false;
   int unmatched = 0, skipped = 0;
   bool last_had_tags = false;
-  const std::size_t first_frame = 0;
+  bool started = false;  // an estimate has been made: the start-up double measure is done
   const bool tty = isatty(STDERR_FILENO);
   for (std::size_t i = 0; i < log.frames.size(); ++i) {
     const TimestampNs t = log.frames[i].timestamp_ns;
@@ -219,7 +219,7 @@ void Run(const EstimateArgs& a) {
         Eigen::VectorXd x;
         const bool have = methods.front().Predict(t, &x);
         fm = measurer->Measure(im, t, have ? x.data() : nullptr, have && !last_had_tags);
-        if (!have && i == first_frame) {
+        if (!have && !started) {
           // Start-up: the full-frame tags place the axles; measure the frame again from there,
           // so that it has colour markers and the treads are unrolled with the right geometry.
           for (Method& m : methods) m.Estimate(fm);
@@ -243,6 +243,7 @@ void Run(const EstimateArgs& a) {
       last_had_tags =
           std::any_of(fm.measurements.begin(), fm.measurements.end(),
                       [](const auto& m) { return m.type == measure::MeasurementType::kTagCorner; });
+      started = true;
       for (Method& m : methods) {
         const estimate::StateEstimate e = m.Estimate(fm);
         m.writer->Append(t, &e);
