@@ -47,7 +47,14 @@ target_link_libraries(optikin_measure PUBLIC optikin_camera optikin_kinematics
                                               ${OpenCV_LIBS})
 optikin_target_defaults(optikin_measure)
 
+# replay: running the estimators over a log and comparing them with the reference sensors.
+add_library(optikin_replay STATIC replay/metrics.cc replay/runner.cc)
+target_link_libraries(optikin_replay PUBLIC optikin_io optikin_measure optikin_estimate
+                                     PRIVATE nlohmann_json::nlohmann_json)
+optikin_target_defaults(optikin_replay)
+
 add_library(optikin INTERFACE)
 target_link_libraries(optikin INTERFACE optikin_core optikin_camera optikin_kinematics optikin_io
-                                          optikin_sim optikin_measure optikin_estimate)
+                                          optikin_sim optikin_measure optikin_estimate
+                                          optikin_replay)
 add_library(optikin::optikin ALIAS optikin)

@@ -31,7 +31,7 @@ optikin_add_test(optikin_io_test
   io/log_test.cc
   LIBS ${OpenCV_LIBS})
 
-optikin_add_test(optikin_cli_test tools/cli_test.cc)
+optikin_add_test(optikin_cli_test tools/cli_test.cc LIBS nlohmann_json::nlohmann_json)
 add_dependencies(optikin_cli_test optikin_cli)
 
 optikin_add_test(optikin_kinematics_test kinematics/rover_model_test.cc)
@@ -42,3 +42,5 @@ optikin_add_test(optikin_sim_test sim/renderer_test.cc sim/trajectory_test.cc si
 optikin_add_test(optikin_measure_test measure/measure_test.cc)
 
 optikin_add_test(optikin_estimate_test estimate/estimate_test.cc)
+
+optikin_add_test(optikin_replay_test replay/metrics_test.cc LIBS nlohmann_json::nlohmann_json)

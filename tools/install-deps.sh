@@ -10,6 +10,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   clang-format
+  python3-matplotlib  # the plots of `optikin replay` (tools/plot_replay.py)
 )
 
 missing=()

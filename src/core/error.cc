@@ -14,6 +14,8 @@ const char* ErrorCodeName(ErrorCode code) {
       return "io";
     case ErrorCode::kInternal:
       return "internal";
+    case ErrorCode::kInterrupted:
+      return "interrupted";
   }
   return "unknown";
 }

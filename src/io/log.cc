@@ -9,6 +9,7 @@
 
 #include "optikin/core/error.h"
 #include "text.h"
+#include "yaml_util.h"
 
 namespace optikin::io {
 
@@ -176,10 +177,51 @@ Log ReadLog(const std::string& dir) {
   }
   if (fs::exists(dir + "/reference/data.csv"))
     log.reference = ReadJointTable(dir + "/reference/data.csv");
+  if (fs::exists(dir + "/reference/sensors.yaml"))
+    log.reference_sigma = ReadReferenceSigma(dir + "/reference/sensors.yaml");
   if (fs::exists(dir + "/truth/data.csv")) log.truth = ReadJointTable(dir + "/truth/data.csv");
   if (fs::exists(dir + "/camera.yaml")) log.camera_file = dir + "/camera.yaml";
   if (fs::exists(dir + "/rover.yaml")) log.rover_file = dir + "/rover.yaml";
   return log;
+}
+
+std::map<std::string, double> ReadReferenceSigma(const std::string& path) {
+  const internal::YamlCtx ctx{path};
+  const YAML::Node root = internal::LoadYaml(internal::ReadFile(path), path);
+  const YAML::Node sensors = internal::Require(ctx, root, "", {"sensors"});
+  if (!sensors.IsMap())
+    throw InputError(path, internal::At("sensors", sensors),
+                     "expected a map of joint: {sigma: ...}");
+  std::map<std::string, double> out;
+  for (const auto& kv : sensors) {
+    const std::string joint = kv.first.as<std::string>();
+    const std::string key = "sensors." + joint;
+    if (!kv.second.IsMap())
+      throw InputError(path, internal::At(key, kv.second), "expected a map with `sigma`");
+    std::string found;
+    const YAML::Node s = internal::Require(ctx, kv.second, key, {"sigma"}, &found);
+    const double sigma = internal::AsDouble(ctx, s, found);
+    if (!(sigma > 0) || !std::isfinite(sigma))
+      throw InputError(
+          path, internal::At(found, s),
+          "expected a positive, finite standard deviation [rad or m], got " + s.as<std::string>());
+    out[joint] = sigma;
+  }
+  return out;
+}
+
+void WriteReferenceSensors(const std::string& path,
+                           const std::map<std::string, ReferenceSensor>& sensors) {
+  std::ostringstream o;
+  o.precision(10);
+  o << "# The reference sensors' noise: one standard deviation per joint [rad, m] "
+       "(docs/log-format.md).\nsensors:\n";
+  for (const auto& [joint, s] : sensors) {
+    o << "  " << joint << ": {sigma: " << s.sigma;
+    if (s.rate_hz > 0) o << ", rate_hz: " << s.rate_hz;
+    o << "}\n";
+  }
+  internal::WriteFileAtomic(path, o.str());
 }
 
 void WriteImage(const std::string& path, const Image& image) {

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <mutex>
 #include <random>
 #include <thread>
@@ -73,6 +74,31 @@ namespace {
 
 // The reference sensors of a real rover: steering and height potentiometers and wheel encoders
 // at 50 Hz, axle roll from inclinometers at 100 Hz, each with its own noise.
+constexpr double kRollSigma = 0.0026;            // 0.15 deg
+constexpr double kHeightSigma = 0.0005;          // 0.5 mm
+constexpr double kSteerSigma = 0.0035;           // 0.2 deg
+constexpr double kEncoderTick = 2 * kPi / 4096;  // 12-bit wheel encoder
+
+bool IsRoll(const std::string& name) { return name.find("roll") != std::string::npos; }
+bool IsHeight(const std::string& name) { return name.find("height") != std::string::npos; }
+bool IsSteer(const std::string& name) { return name.find("steer") != std::string::npos; }
+
+// What reference/sensors.yaml says of them; an encoder's quantisation as tick / sqrt(12).
+std::map<std::string, io::ReferenceSensor> ReferenceSensors(const kinematics::RoverModel& rover) {
+  std::map<std::string, io::ReferenceSensor> out;
+  for (const std::string& name : rover.state_names) {
+    if (IsRoll(name))
+      out[name] = {kRollSigma, 100};
+    else if (IsHeight(name))
+      out[name] = {kHeightSigma, 50};
+    else if (IsSteer(name))
+      out[name] = {kSteerSigma, 50};
+    else
+      out[name] = {kEncoderTick / std::sqrt(12.0), 50};
+  }
+  return out;
+}
+
 io::JointTable ReferenceReadings(const kinematics::RoverModel& rover, const Trajectory& traj,
                                  std::uint64_t seed) {
   io::JointTable t;
@@ -87,17 +113,16 @@ io::JointTable ReferenceReadings(const kinematics::RoverModel& rover, const Traj
     std::vector<double> row(q.size(), io::JointTable::kEmpty);
     for (std::size_t s = 0; s < q.size(); ++s) {
       const std::string& name = rover.state_names[s];
-      const bool roll = name.find("roll") != std::string::npos;
+      const bool roll = IsRoll(name);
       if (!roll && k % 2 == 1) continue;  // 50 Hz sensors
       if (roll) {
-        row[s] = q[s] + 0.0026 * n(rng);  // 0.15 deg
-      } else if (name.find("height") != std::string::npos) {
-        row[s] = q[s] + 0.0005 * n(rng);  // 0.5 mm
-      } else if (name.find("steer") != std::string::npos) {
-        row[s] = q[s] + 0.0035 * n(rng);  // 0.2 deg
+        row[s] = q[s] + kRollSigma * n(rng);
+      } else if (IsHeight(name)) {
+        row[s] = q[s] + kHeightSigma * n(rng);
+      } else if (IsSteer(name)) {
+        row[s] = q[s] + kSteerSigma * n(rng);
       } else {
-        const double tick = 2 * kPi / 4096;  // 12-bit wheel encoder
-        row[s] = std::round(q[s] / tick) * tick;
+        row[s] = std::round(q[s] / kEncoderTick) * kEncoderTick;
       }
     }
     t.timestamps_ns.push_back(TimestampNs(std::llround(ts * 1e9)));
@@ -301,6 +326,7 @@ SynthResult Synthesize(const std::string& nominal_rover_file, const SynthOptions
   io::WriteCameraIndex(out_dir + "/cam0/data.csv", frames);
   io::WriteJointTable(out_dir + "/reference/data.csv",
                       ReferenceReadings(truth.rover, traj, o.seed));
+  io::WriteReferenceSensors(out_dir + "/reference/sensors.yaml", ReferenceSensors(truth.rover));
   io::WriteJointTable(out_dir + "/truth/data.csv", truth_table);
   WriteTruthMeasurements(truth, ropt, truth_table, out_dir + "/truth/measurements.jsonl");
   WriteCameraFor(nominal.camera, out_dir + "/camera.yaml");

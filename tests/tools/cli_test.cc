@@ -1,14 +1,19 @@
 // The `optikin` command as a user runs it: exit codes and what it prints.
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <array>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "optikin/io/states_io.h"
 
@@ -182,6 +187,146 @@ TEST(Cli, ErrorsHaveDocumentedExitCodes) {
   EXPECT_EQ(r.code, 2) << r.out;  // usage
   r = RunOptikin("camera frobnicate");
   EXPECT_EQ(r.code, 2) << r.out;
+}
+
+// Whether the Python that `optikin replay` plots with has matplotlib.
+bool HaveMatplotlib() {
+  const char* env = std::getenv("OPTIKIN_PYTHON");
+  const std::string python = env ? env : "/usr/bin/python3";
+  return std::system((python + " -c 'import matplotlib' >/dev/null 2>&1").c_str()) == 0;
+}
+
+nlohmann::json ReadJson(const std::filesystem::path& path) {
+  std::ifstream f(path);
+  return nlohmann::json::parse(f);
+}
+
+TEST(Cli, ReplayComparesBothMethodsWithTheReference) {
+  const auto log =
+      std::filesystem::temp_directory_path() / ("optikin_cli_replay_" + std::to_string(getpid()));
+  const auto out = std::filesystem::path(log.string() + "_out");
+  std::filesystem::remove_all(log);
+  std::filesystem::remove_all(out);
+  Result r = RunOptikin("synth --preset short --duration 2.0 --fps 5 --out " + log.string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = RunOptikin("replay " + log.string() + " --out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("front_axle_roll"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("max drift"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Against the truth"), std::string::npos) << r.out;
+  const nlohmann::json m = ReadJson(out / "metrics.json");
+  EXPECT_EQ(m["frames"], 10);
+  EXPECT_EQ(m["interrupted"], false);
+  EXPECT_TRUE(m["reference_sigma"].contains("front_axle_roll"));
+  for (const char* method : {"joint", "sequential"}) {
+    const nlohmann::json& mm = m["methods"][method];
+    EXPECT_EQ(mm["frames_estimated"], 10) << method;
+    EXPECT_EQ(mm["joints"].size(), 10u) << method;
+    EXPECT_EQ(mm["wheels"].size(), 4u) << method;
+    EXPECT_EQ(mm["joints"]["front_axle_height"]["unit"], "m");
+    EXPECT_EQ(mm["joints"]["front_steer"]["unit"], "rad");
+    // Against the reference sensors (0.15 deg inclinometers): a few tenths of a degree at most.
+    EXPECT_LT(mm["joints"]["front_axle_roll"]["mae"].get<double>(), 0.01) << method;
+    EXPECT_GT(mm["joints"]["front_axle_roll"]["valid_fraction"].get<double>(), 0.99) << method;
+    EXPECT_TRUE(mm["timing"]["median_ms_per_frame"].is_number()) << method;
+    EXPECT_TRUE(m["truth"]["methods"][method]["joints"]["rear_steer"]["mae"].is_number());
+    const auto states = io::ReadStates((out / method / "states.csv").string());
+    EXPECT_EQ(states.timestamps_ns.size(), 10u);
+    EXPECT_EQ(CountLines(out / method / "errors.csv"), 11) << "header and one row per frame";
+  }
+  EXPECT_TRUE(std::filesystem::exists(out / "table.txt"));
+  if (HaveMatplotlib()) {
+    for (const char* png :
+         {"summary.png", "error_histograms.png", "front_axle_roll.png", "wheel_rr.png"})
+      EXPECT_TRUE(std::filesystem::exists(out / "plots" / png)) << png << "\n" << r.out;
+  } else {
+    EXPECT_NE(r.out.find("no plots"), std::string::npos) << r.out;
+  }
+  // A second run into the same folder leaves nothing of the first one behind.
+  r = RunOptikin("replay " + log.string() + " --out " + out.string() +
+                 " --methods joint --no-plots");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(out / "sequential"));
+  EXPECT_FALSE(std::filesystem::exists(out / "plots"));
+  EXPECT_EQ(ReadJson(out / "metrics.json")["methods"].size(), 1u);
+  // A log without reference sensors or truth: a clear input error.
+  std::filesystem::remove_all(log / "reference");
+  std::filesystem::remove_all(log / "truth");
+  r = RunOptikin("replay " + log.string() + " --out " + out.string());
+  EXPECT_EQ(r.code, 3) << r.out;
+  EXPECT_NE(r.out.find("reference/data.csv"), std::string::npos) << r.out;
+  r = RunOptikin("replay " + log.string() + " --out " + out.string() + " --methods joint,guess");
+  EXPECT_EQ(r.code, 2) << r.out;
+  std::filesystem::remove_all(log);
+  std::filesystem::remove_all(out);
+}
+
+TEST(Cli, ReplayStopsCleanlyOnCtrlCAndKeepsWhatItComputed) {
+  const auto log =
+      std::filesystem::temp_directory_path() / ("optikin_cli_sigint_" + std::to_string(getpid()));
+  const auto out = std::filesystem::path(log.string() + "_out");
+  std::filesystem::remove_all(log);
+  std::filesystem::remove_all(out);
+  Result r = RunOptikin("synth --preset short --duration 1.0 --fps 5 --out " + log.string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  // A long log from the five images, shown over and over (the estimates are nonsense; the
+  // run only has to take long enough to be interrupted).
+  {
+    std::ifstream in(log / "cam0" / "data.csv");
+    std::string line;
+    std::getline(in, line);
+    std::vector<std::string> files;
+    while (std::getline(in, line)) files.push_back(line.substr(line.find(',') + 1));
+    std::ofstream index(log / "cam0" / "data.csv");
+    index << "#timestamp [ns],filename\n";
+    for (int k = 0; k < 2000; ++k)
+      index << k * 200'000'000LL << ',' << files[std::size_t(k) % files.size()] << '\n';
+  }
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const int devnull = open("/dev/null", O_WRONLY);
+    dup2(devnull, STDOUT_FILENO);
+    dup2(devnull, STDERR_FILENO);
+    const std::string l = log.string(), o = out.string();
+    execl(OPTIKIN_BINARY, OPTIKIN_BINARY, "replay", l.c_str(), "--out", o.c_str(), "--no-plots",
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  const auto partial = out / "joint" / "covariance.jsonl.partial";
+  for (int i = 0; i < 1200 && !(std::filesystem::exists(partial) && CountLines(partial) >= 3); ++i)
+    usleep(50'000);
+  kill(pid, SIGINT);
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status)) << "killed by the signal instead of stopping";
+  EXPECT_EQ(WEXITSTATUS(status), 130);
+  const nlohmann::json m = ReadJson(out / "metrics.json");
+  EXPECT_EQ(m["interrupted"], true);
+  const int processed = m["frames_processed"].get<int>();
+  EXPECT_GE(processed, 3);
+  EXPECT_LT(processed, 2000);
+  const auto states = io::ReadStates((out / "joint" / "states.csv").string());
+  EXPECT_EQ(int(states.timestamps_ns.size()), processed);
+  EXPECT_FALSE(std::filesystem::exists(partial));
+  std::filesystem::remove_all(log);
+  std::filesystem::remove_all(out);
+}
+
+TEST(Cli, DemoRendersTheSampleOnceAndReplaysIt) {
+  const auto out =
+      std::filesystem::temp_directory_path() / ("optikin_cli_demo_" + std::to_string(getpid()));
+  std::filesystem::remove_all(out);
+  Result r = RunOptikin("demo --out " + out.string() + " --duration 1 --fps 5 --no-plots");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("rendering"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("front_axle_roll"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(out / "replay" / "metrics.json"));
+  r = RunOptikin("demo --out " + out.string() + " --duration 1 --fps 5 --no-plots");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("cached"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("rendering"), std::string::npos) << r.out;
+  std::filesystem::remove_all(out);
 }
 
 }  // namespace

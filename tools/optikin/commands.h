@@ -3,6 +3,10 @@
 #pragma once
 
 #include <CLI/App.hpp>
+#include <string>
+#include <vector>
+
+#include "optikin/core/error.h"
 
 namespace optikin::tools {
 
@@ -11,5 +15,24 @@ void RegisterDemoCommand(CLI::App& app);
 void RegisterSynthCommand(CLI::App& app);
 void RegisterMeasureCommand(CLI::App& app);
 void RegisterEstimateCommand(CLI::App& app);
+void RegisterReplayCommand(CLI::App& app);
+
+// `optikin replay`, also run by `optikin demo` (docs/replay.md).
+struct ReplayRequest {
+  std::string log, out, rover, camera, measurements;
+  std::vector<std::string> methods = {"joint", "sequential"};
+  bool plots = true;
+};
+struct ReplaySummary {
+  bool interrupted = false;
+  std::string plot_error;  // why there are no plots; empty when they were drawn (or not asked)
+};
+ReplaySummary Replay(const ReplayRequest& request);
+
+// A run stopped by Ctrl-C after writing what it had computed.
+class Interrupted : public Error {
+ public:
+  Interrupted() : Error(ErrorCode::kInterrupted, "interrupted: the results so far are kept") {}
+};
 
 }  // namespace optikin::tools

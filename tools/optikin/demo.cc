@@ -1,162 +1,127 @@
-// `optikin demo`: the README's main job. Until the estimator and the replay exist it exercises
-// what optikin has end to end: it loads the default rover camera, round-trips every valid pixel
-// through the model, maps pixel noise onto the sphere across the field of view, and converts the
-// file to every writable format and back.
+// `optikin demo`: the README's main job. Renders the built-in sample log (the `short` preset
+// through the default rover and camera; cached after the first run), replays it with both
+// methods against its reference sensors, prints the poster's table and says where the plots are.
+#include <unistd.h>
+
 #include <CLI/CLI.hpp>
-#include <algorithm>
-#include <cmath>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <iostream>
+#include <fstream>
 #include <memory>
+#include <sstream>
 
-#include <Eigen/Eigenvalues>
-
-#include <chrono>
 #include "commands.h"
-#include "optikin/camera/sphere.h"
 #include "optikin/core/error.h"
-#include "optikin/core/types.h"
-#include "optikin/io/camera_io.h"
 #include "optikin/io/log.h"
-#include "optikin/io/rover_io.h"
-#include "optikin/sim/renderer.h"
-#include "optikin/sim/trajectory.h"
+#include "optikin/sim/synth.h"
 
 namespace optikin::tools {
 namespace {
 
+namespace fs = std::filesystem;
+
 struct DemoArgs {
-  std::string camera = std::string(OPTIKIN_SOURCE_DIR) + "/calib/fisheye_190.yaml";
   std::string rover = std::string(OPTIKIN_SOURCE_DIR) + "/calib/rover.yaml";
   std::string out = "out/demo";
+  sim::SynthOptions synth;
+  bool plots = true;
+  bool rerender = false;
+  DemoArgs() {
+    synth.preset = "short";
+    synth.fps = 10;  // the poster's camera rate
+    synth.duration_s = 20;
+  }
 };
 
-// Largest |project(unproject(uv)) - uv| over every `step`-th valid pixel.
-double RoundTripError(const camera::Camera& cam, int step, long long* n_valid) {
-  double worst = 0;
-  *n_valid = 0;
-  for (int v = 0; v < cam.height(); v += step) {
-    for (int u = 0; u < cam.width(); u += step) {
-      const Vec2d uv(u, v);
-      Vec3d b;
-      if (!cam.Unproject(uv, &b)) continue;
-      Vec2d back;
-      if (!cam.Project(b, &back)) {
-        worst = INFINITY;
-        continue;
-      }
-      ++*n_valid;
-      worst = std::max(worst, (back - uv).norm());
-    }
-  }
-  return worst;
+// What the cached sample was rendered from: a sample is reused only when all of it matches.
+std::string Stamp(const DemoArgs& a) {
+  std::ostringstream s;
+  s << "optikin " << OPTIKIN_VERSION << "\npreset " << a.synth.preset << "\nseed " << a.synth.seed
+    << "\nfps " << a.synth.fps << "\nduration " << *a.synth.duration_s << "\nrover "
+    << fs::absolute(a.rover).lexically_normal().string() << " "
+    << fs::last_write_time(a.rover).time_since_epoch().count() << "\n";
+  return s.str();
 }
 
-// Largest pixel difference between two cameras' projections of the same bearings.
-double ProjectionDifference(const camera::Camera& a, const camera::Camera& b) {
-  double worst = 0;
-  for (int v = 0; v < a.height(); v += 16) {
-    for (int u = 0; u < a.width(); u += 16) {
-      Vec3d ray;
-      if (!a.Unproject(Vec2d(u, v), &ray)) continue;
-      Vec2d pa, pb;
-      if (!a.Project(ray, &pa) || !b.Project(ray, &pb)) return INFINITY;
-      worst = std::max(worst, (pa - pb).norm());
+std::string ReadAll(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+// The sample log in `dir`: rendered unless a complete one with the same stamp is there.
+void EnsureSample(const DemoArgs& a, const std::string& dir) {
+  const std::string stamp_path = dir + "/demo-stamp.txt";
+  const std::string stamp = Stamp(a);
+  if (!a.rerender && fs::exists(stamp_path) && ReadAll(stamp_path) == stamp) {
+    try {
+      io::ReadLog(dir);
+      std::printf("sample log: %s (cached; --rerender renders it again)\n", dir.c_str());
+      return;
+    } catch (const Error& e) {
+      std::printf("sample log: %s is incomplete (%s); rendering it again\n", dir.c_str(), e.what());
     }
   }
-  return worst;
+  fs::remove_all(dir);
+  std::printf("sample log: rendering %.0f s of the `%s` preset at %.0f frames/s into %s\n",
+              *a.synth.duration_s, a.synth.preset.c_str(), a.synth.fps, dir.c_str());
+  std::fflush(stdout);
+  const bool tty = isatty(fileno(stderr));
+  const sim::SynthResult r = sim::Synthesize(a.rover, a.synth, dir, [tty](int done, int total) {
+    if (tty || done == total)
+      std::fprintf(stderr, "%srender %d/%d frames%s", tty ? "\r" : "", done, total,
+                   done == total ? "\n" : "");
+  });
+  std::printf("sample log: %d frames in %.1f s\n", r.frames_written, r.seconds);
+  std::ofstream(stamp_path) << stamp;  // written last: a cut-short render is never reused
 }
 
 void RunDemo(const DemoArgs& a) {
-  const camera::Camera cam = io::ReadCamera(a.camera);
-  const camera::FieldOfView fov = camera::ComputeFieldOfView(cam);
+  const auto start = std::chrono::steady_clock::now();
   std::printf(
-      "optikin demo: camera model end to end (the replay demo arrives with the estimator)\n\n");
-  std::printf("camera      %s\n", a.camera.c_str());
-  std::printf("model       %s, %d x %d px, field of view %.1f deg (%.1f deg off axis)\n",
-              cam.model_name().c_str(), cam.width(), cam.height(), 2 * RadToDeg(fov.max_angle_rad),
-              RadToDeg(fov.max_angle_rad));
-  long long n = 0;
-  const double rt = RoundTripError(cam, 2, &n);
+      "optikin demo: a rendered rover log replayed with the joint estimator and the "
+      "poster's sequential method, against the rover's own (simulated) sensors\n\n");
+  const std::string sample = a.out + "/sample";
+  fs::create_directories(a.out);
+  EnsureSample(a, sample);
+  std::printf("\n");
+  ReplayRequest r;
+  r.log = sample;
+  r.out = a.out + "/replay";
+  r.plots = a.plots;
+  const ReplaySummary s = Replay(r);
+  const double secs =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::printf(
-      "round trip %lld valid pixels (every 2nd), max |project(unproject(uv)) - uv| = %.2e px\n\n",
-      n, rt);
-
-  std::printf("0.5 px pixel noise on the sphere, along the centre row:\n");
-  std::printf("  %10s  %12s  %12s\n", "off axis", "sigma_1", "sigma_2");
-  const Mat2d cov_px = 0.25 * Mat2d::Identity();
-  for (double deg : {0.0, 30.0, 60.0, 80.0, 90.0, 95.0}) {
-    const double t = DegToRad(deg);
-    const Vec3d ray(std::sin(t), 0, std::cos(t));
-    Vec2d uv;
-    camera::BearingMeasurement m;
-    if (!cam.Project(ray, &uv) || !camera::PixelToBearing(cam, uv, cov_px, &m)) {
-      std::printf("  %8.0f deg  (outside the model's domain)\n", deg);
-      continue;
-    }
-    const Eigen::SelfAdjointEigenSolver<Mat2d> es(m.cov_tangent);
-    std::printf("  %8.0f deg  %9.3f mrad  %9.3f mrad\n", deg, 1e3 * std::sqrt(es.eigenvalues()[1]),
-                1e3 * std::sqrt(es.eigenvalues()[0]));
-  }
-
-  std::filesystem::create_directories(a.out);
-  std::printf("\nconversions (written to %s, read back, max projection difference):\n",
-              a.out.c_str());
-  for (io::CameraFormat f :
-       {io::CameraFormat::kOpenCv, io::CameraFormat::kKalibr, io::CameraFormat::kRos}) {
-    const std::string path = a.out + "/camera." + io::CameraFormatName(f) + ".yaml";
-    try {
-      io::WriteCamera(cam, path, f);
-      const camera::Camera back = io::ReadCamera(path);
-      std::printf("  %-8s %-40s %.2e px\n", io::CameraFormatName(f), path.c_str(),
-                  ProjectionDifference(cam, back));
-    } catch (const UnsupportedError& e) {
-      std::printf("  %-8s (%s)\n", io::CameraFormatName(f), e.what());
-    }
-  }
-
-  // The rover through that camera: one rendered frame, and where its markers project.
-  const io::RoverSetup setup = io::ReadRoverSetup(a.rover);
-  const sim::Trajectory traj(setup.rover, sim::PresetOptions("short", 1));
-  const std::vector<double> q = traj.StateAt(4.0);
-  const auto t0 = std::chrono::steady_clock::now();
-  const sim::Renderer renderer(setup.rover, setup.camera, sim::RenderOptions());
-  const auto t1 = std::chrono::steady_clock::now();
-  const Image frame = renderer.Render(q.data(), traj.GroundAt(4.0), {}, 0);
-  const auto t2 = std::chrono::steady_clock::now();
-  const std::string frame_path = a.out + "/rover_frame.png";
-  io::WriteImage(frame_path, frame);
-  std::printf("\nrover %s (%d joints) at t = 4 s of the `short` trajectory, rendered through %s:\n",
-              setup.rover.name.c_str(), setup.rover.num_states(), setup.rover.camera_file.c_str());
-  std::printf("  %s (%.0f ms set-up, %.0f ms per frame)\n", frame_path.c_str(),
-              std::chrono::duration<double, std::milli>(t1 - t0).count(),
-              std::chrono::duration<double, std::milli>(t2 - t1).count());
-  std::vector<kinematics::Rigid3d> poses;
-  kinematics::ForwardKinematics(setup.rover, q.data(), &poses);
-  std::printf("  %-10s %-17s %10s %9s\n", "marker", "on link", "u, v [px]", "off axis");
-  for (std::size_t l = 0; l < setup.rover.links.size(); ++l) {
-    for (const auto& m : setup.rover.links[l].colour_markers) {
-      const Vec3d p = setup.rover.cam_from_mount * (poses[l] * m.p_in_link);
-      Vec2d uv;
-      if (!setup.camera.Project(p, &uv)) continue;
-      std::printf("  %-10s %-17s %5.0f,%4.0f %6.1f deg\n", m.name.c_str(),
-                  setup.rover.links[l].name.c_str(), uv[0], uv[1],
-                  RadToDeg(std::atan2(std::hypot(p[0], p[1]), p[2])));
-    }
-  }
+      "\ndemo done in %.0f s. Against the reference sensors both methods are limited by "
+      "the sensors' own noise (%s/reference/sensors.yaml); the truth table shows what "
+      "each method achieves.\n",
+      secs, sample.c_str());
+  if (!s.plot_error.empty()) std::printf("(no plots: %s)\n", s.plot_error.c_str());
+  if (s.interrupted) throw Interrupted();
 }
 
 }  // namespace
 
 void RegisterDemoCommand(CLI::App& app) {
-  auto args = std::make_shared<DemoArgs>();
-  CLI::App* d =
-      app.add_subcommand("demo", "Run the built-in demonstration (the README's main job)");
-  d->add_option("--camera", args->camera, "Camera file to demonstrate")->capture_default_str();
-  d->add_option("--rover", args->rover, "Rover file to render")->capture_default_str();
-  d->add_option("--out", args->out, "Folder for the files it writes")->capture_default_str();
-  d->callback([args] { RunDemo(*args); });
+  auto a = std::make_shared<DemoArgs>();
+  CLI::App* d = app.add_subcommand(
+      "demo",
+      "Render the built-in sample log and replay it with both methods (the README's "
+      "main job)");
+  d->add_option("--out", a->out, "Folder for the sample log (sample/) and the replay (replay/)")
+      ->capture_default_str();
+  d->add_option("--rover", a->rover, "Rover file to render and estimate with")
+      ->capture_default_str();
+  d->add_option("--duration", *a->synth.duration_s, "Sample length [s]")->capture_default_str();
+  d->add_option("--fps", a->synth.fps, "Sample frame rate")->capture_default_str();
+  d->add_option("--seed", a->synth.seed, "Sample seed")->capture_default_str();
+  d->add_flag("--rerender", a->rerender, "Render the sample again even when cached");
+  d->add_flag(
+      "--no-plots", [a](std::int64_t) { a->plots = false; }, "Do not draw the plots");
+  d->callback([a] { RunDemo(*a); });
 }
 
 }  // namespace optikin::tools

@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   optikin::tools::RegisterSynthCommand(app);
   optikin::tools::RegisterMeasureCommand(app);
   optikin::tools::RegisterEstimateCommand(app);
+  optikin::tools::RegisterReplayCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -9,11 +9,12 @@ namespace optikin {
 
 // Exit codes of the `optikin` tool, one per error class. Stable: scripts may depend on them.
 enum class ErrorCode : int {
-  kUsage = 2,        // bad command-line arguments
-  kInput = 3,        // a malformed or inconsistent input file
-  kUnsupported = 4,  // a valid request the library cannot serve (e.g. a model a format lacks)
-  kIo = 5,           // a file that cannot be opened, read or written
-  kInternal = 70,    // a bug: an invariant of optikin itself was broken
+  kUsage = 2,          // bad command-line arguments
+  kInput = 3,          // a malformed or inconsistent input file
+  kUnsupported = 4,    // a valid request the library cannot serve (e.g. a model a format lacks)
+  kIo = 5,             // a file that cannot be opened, read or written
+  kInternal = 70,      // a bug: an invariant of optikin itself was broken
+  kInterrupted = 130,  // stopped by Ctrl-C (SIGINT) after writing what was computed
 };
 
 // Short lower-case name of an error class ("usage", "input", ...), for messages and docs.

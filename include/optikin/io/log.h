@@ -9,6 +9,7 @@
 #pragma once
 
 #include <limits>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -36,6 +37,9 @@ struct Log {
   std::string dir;
   std::vector<CameraFrame> frames;
   std::optional<JointTable> reference;
+  // reference/sensors.yaml, when present: each reference sensor's noise, one standard deviation
+  // per joint [rad, m] (docs/log-format.md). Empty when the log does not state it.
+  std::map<std::string, double> reference_sigma;
   std::optional<JointTable> truth;
   std::string camera_file;  // LOG/camera.yaml when present, else empty
   std::string rover_file;   // LOG/rover.yaml when present, else empty
@@ -58,6 +62,16 @@ std::vector<CameraFrame> ReadCameraIndex(const std::string& path);
 void WriteCameraIndex(const std::string& path, const std::vector<CameraFrame>& frames);
 JointTable ReadJointTable(const std::string& path);
 void WriteJointTable(const std::string& path, const JointTable& table);
+// reference/sensors.yaml: `sensors: {<joint>: {sigma: <rad or m>, rate_hz: <Hz>}, ...}`.
+// Throws InputError naming the file, the key and its line for a sigma that is missing, not a
+// number or not positive and finite.
+std::map<std::string, double> ReadReferenceSigma(const std::string& path);
+struct ReferenceSensor {
+  double sigma = 0;    // [rad, m]
+  double rate_hz = 0;  // 0: not stated
+};
+void WriteReferenceSensors(const std::string& path,
+                           const std::map<std::string, ReferenceSensor>& sensors);
 
 // Images: PNG (lossless) or JPEG (quality 95) by the file name's ending. Throws IoError.
 void WriteImage(const std::string& path, const Image& image);

@@ -1,0 +1,61 @@
+// Running the estimators over a log, frame by frame (docs/replay.md): the images are measured
+// once per frame, gated by the joint method's prediction, and every method gets the same
+// measurements. Results stream to states.csv / covariance.jsonl per method; memory stays flat.
+#pragma once
+
+#include <atomic>
+#include <cstddef>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "optikin/estimate/joint_estimator.h"
+#include "optikin/io/log.h"
+#include "optikin/io/rover_io.h"
+
+namespace optikin::replay {
+
+struct MethodOutput {
+  std::string method;           // "joint" or "sequential"
+  std::string states_path;      // states.csv
+  std::string covariance_path;  // covariance.jsonl (empty: none)
+};
+
+struct RunOptions {
+  std::vector<MethodOutput> methods;
+  estimate::JointOptions joint;
+  std::string measurements_file;  // read these instead of measuring the images (empty: measure)
+  std::string measurements_out;   // also write what was measured here (empty: no)
+  // Called after every frame with (frames done, frames in the log).
+  std::function<void(std::size_t, std::size_t)> progress;
+  // Called for every frame that could not be measured, with its time stamp and the reason.
+  std::function<void(TimestampNs, const std::string&)> skipped;
+  // Set (e.g. by a SIGINT handler) to stop after the current frame; the outputs then hold every
+  // frame processed so far and are closed properly.
+  const std::atomic<bool>* stop = nullptr;
+};
+
+struct MethodRun {
+  std::string method;
+  // Per processed frame: measuring (shared by the methods) plus this method's estimate [ms].
+  std::vector<double> ms_per_frame;
+  std::vector<double> estimate_ms;  // the estimate alone [ms]
+};
+
+struct RunResult {
+  std::size_t frames = 0;     // camera frames in the log
+  std::size_t processed = 0;  // frames handled before the end or a stop
+  int skipped = 0;            // frames that could not be read or measured (written as failed)
+  int unmatched = 0;          // measurement lines (--measurements) for no camera frame
+  bool interrupted = false;
+  std::vector<MethodRun> methods;  // in RunOptions::methods order
+  // Per processed frame [ms]: reading and decoding the image, and measuring it (0 when the
+  // measurements come from a file).
+  std::vector<double> read_ms, measure_ms;
+};
+
+// Throws for a method it does not know, and for output files it cannot write; a frame that
+// cannot be read or measured is counted, reported through `skipped` and written as failed.
+RunResult RunLog(const io::Log& log, const io::RoverSetup& setup, const RunOptions& options);
+
+}  // namespace optikin::replay

@@ -1,0 +1,304 @@
+// `optikin replay LOG --out DIR`: runs the estimators over a log and compares them with the
+// rover's own sensors: the poster's table, metrics.json, per-frame errors and plots
+// (docs/replay.md).
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+
+#include "commands.h"
+#include "optikin/core/error.h"
+#include "optikin/io/camera_io.h"
+#include "optikin/io/log.h"
+#include "optikin/io/rover_io.h"
+#include "optikin/io/states_io.h"
+#include "optikin/replay/metrics.h"
+#include "optikin/replay/runner.h"
+
+namespace optikin::tools {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+std::atomic<bool> g_stop{false};
+
+extern "C" void OnSigint(int) {
+  g_stop.store(true);
+  std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends the program at once
+}
+
+// A one-line progress bar on a terminal; a line every 10% otherwise (logs, CI).
+class Progress {
+ public:
+  explicit Progress(std::string what) : what_(std::move(what)), tty_(isatty(STDERR_FILENO)) {}
+  void operator()(std::size_t done, std::size_t total) {
+    const double s = std::chrono::duration<double>(Clock::now() - start_).count();
+    const double fps = s > 0 ? double(done) / s : 0;
+    if (tty_) {
+      const auto now = Clock::now();
+      if (done != total && now - last_ < std::chrono::milliseconds(100)) return;
+      last_ = now;
+      const int width = 30;
+      const int filled = total ? int(width * done / total) : width;
+      const double eta = fps > 0 ? double(total - done) / fps : 0;
+      std::fprintf(stderr, "\r%s [%s%s] %zu/%zu frames, %.0f frames/s, %.0f s left ", what_.c_str(),
+                   std::string(std::size_t(filled), '#').c_str(),
+                   std::string(std::size_t(width - filled), '.').c_str(), done, total, fps, eta);
+      if (done == total) std::fprintf(stderr, "\n");
+    } else {
+      const std::size_t step = std::max<std::size_t>(1, total / 10);
+      if (done % step == 0 || done == total)
+        std::fprintf(stderr, "%s %zu/%zu frames, %.0f frames/s\n", what_.c_str(), done, total, fps);
+    }
+  }
+  void Interrupted() {
+    if (tty_) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  std::string what_;
+  bool tty_;
+  Clock::time_point start_ = Clock::now(), last_{};
+};
+
+std::string ExecutableDir() {
+  std::error_code ec;
+  const fs::path p = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string() : p.parent_path().string();
+}
+
+// The plotting script: $OPTIKIN_PLOT_SCRIPT, the installed copy beside the program
+// (<prefix>/share/optikin/), or the source tree's.
+std::string FindPlotScript() {
+  if (const char* env = std::getenv("OPTIKIN_PLOT_SCRIPT")) return env;
+  const std::string exe = ExecutableDir();
+  for (const std::string& p : {exe + "/../share/optikin/plot_replay.py",
+                               std::string(OPTIKIN_SOURCE_DIR) + "/tools/plot_replay.py"})
+    if (!exe.empty() && fs::exists(p)) return p;
+  return {};
+}
+
+// Debian's Python, which has python3-matplotlib (tools/install-deps.sh); $OPTIKIN_PYTHON wins.
+std::string FindPython() {
+  if (const char* env = std::getenv("OPTIKIN_PYTHON")) return env;
+  if (fs::exists("/usr/bin/python3")) return "/usr/bin/python3";
+  return "python3";
+}
+
+std::string Quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// Runs the plotting script; returns an empty string or why there are no plots.
+std::string Plot(const std::string& dir) {
+  const std::string script = FindPlotScript();
+  if (script.empty()) return "plot_replay.py not found (set OPTIKIN_PLOT_SCRIPT)";
+  const std::string log = dir + "/plots/plot.log";
+  fs::create_directories(dir + "/plots");
+  const std::string cmd =
+      Quote(FindPython()) + " " + Quote(script) + " " + Quote(dir) + " >" + Quote(log) + " 2>&1";
+  const int rc = std::system(cmd.c_str());
+  if (rc != 0) {
+    std::ifstream f(log);
+    std::string line, last;
+    while (std::getline(f, line))
+      if (!line.empty()) last = line;
+    return "the plotting script failed (" + last + "; see " + log + ")";
+  }
+  fs::remove(log);
+  return {};
+}
+
+std::string Ms(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.2f", v);
+  return buf;
+}
+
+void WriteText(const std::string& path, const std::string& text) {
+  std::ofstream f(path);
+  f << text;
+  if (!f) throw IoError("cannot write " + path);
+}
+
+}  // namespace
+
+ReplaySummary Replay(const ReplayRequest& r) {
+  const io::Log log = io::ReadLog(r.log);
+  if (!log.reference && !log.truth)
+    throw InputError(r.log + "/reference/data.csv", "",
+                     "missing: replay compares with the rover's own sensors (`optikin estimate` "
+                     "estimates without them)");
+  const std::string rover_file = !r.rover.empty() ? r.rover : log.rover_file;
+  if (rover_file.empty())
+    throw UsageError(r.log + " has no rover.yaml: give the rover with --rover");
+  io::RoverSetup setup = io::ReadRoverSetup(rover_file);
+  if (!r.camera.empty())
+    setup.camera = io::ReadCamera(r.camera);
+  else if (!log.camera_file.empty())
+    setup.camera = io::ReadCamera(log.camera_file);
+  const std::vector<replay::JointInfo> joints = replay::DescribeJoints(setup.rover);
+
+  // A second run into the same folder replaces the first one's results whole.
+  fs::create_directories(r.out);
+  for (const char* stale : {"metrics.json", "table.txt", "plots", "joint", "sequential"})
+    fs::remove_all(r.out + "/" + stale);
+
+  replay::RunOptions o;
+  for (const std::string& m : r.methods) {
+    fs::create_directories(r.out + "/" + m);
+    o.methods.push_back(
+        {m, r.out + "/" + m + "/states.csv", r.out + "/" + m + "/covariance.jsonl"});
+  }
+  o.measurements_file = r.measurements;
+  Progress progress("replay");
+  o.progress = [&progress](std::size_t d, std::size_t n) { progress(d, n); };
+  o.skipped = [](TimestampNs t, const std::string& why) {
+    std::fprintf(stderr, "\nskipped frame %lld: %s\n", (long long)t, why.c_str());
+  };
+  g_stop.store(false);
+  o.stop = &g_stop;
+  const auto old_handler = std::signal(SIGINT, OnSigint);
+  replay::RunResult run;
+  try {
+    run = replay::RunLog(log, setup, o);
+  } catch (...) {
+    std::signal(SIGINT, old_handler);
+    throw;
+  }
+  std::signal(SIGINT, old_handler);
+  if (run.interrupted) {
+    progress.Interrupted();
+    std::fprintf(stderr, "interrupted: %zu of %zu frames processed; writing what was computed\n",
+                 run.processed, run.frames);
+  }
+
+  replay::Report report;
+  report.log = r.log;
+  report.reference = log.reference ? "reference/data.csv" : "truth/data.csv";
+  report.frames = int(run.frames);
+  report.frames_processed = int(run.processed);
+  report.frames_skipped = run.skipped;
+  report.interrupted = run.interrupted;
+  if (log.frames.size() > 1)
+    report.duration_s =
+        1e-9 * double(log.frames.back().timestamp_ns - log.frames.front().timestamp_ns);
+  report.joints = joints;
+  for (const replay::JointInfo& j : joints) {
+    const auto it = log.reference_sigma.find(j.name);
+    report.reference_sigma.push_back(log.reference && it != log.reference_sigma.end() ? it->second
+                                                                                      : 0.0);
+  }
+  for (std::size_t k = 0; k < r.methods.size(); ++k) {
+    const std::string dir = r.out + "/" + r.methods[k];
+    const io::StatesTable states = io::ReadStates(dir + "/states.csv");
+    const auto ref = replay::AlignReference(log.reference ? *log.reference : *log.truth, joints,
+                                            states.timestamps_ns);
+    replay::MethodMetrics m = replay::Compare(r.methods[k], states, ref, report.reference_sigma,
+                                              joints, run.methods[k].ms_per_frame);
+    replay::WriteErrors(dir + "/errors.csv", states.timestamps_ns, joints, ref, m.errors);
+    m.errors.clear();
+    report.methods.push_back(std::move(m));
+    if (log.truth && log.reference) {
+      const auto truth = replay::AlignReference(*log.truth, joints, states.timestamps_ns);
+      replay::MethodMetrics mt =
+          replay::Compare(r.methods[k], states, truth, {}, joints, run.methods[k].ms_per_frame);
+      replay::WriteErrors(dir + "/errors_truth.csv", states.timestamps_ns, joints, truth,
+                          mt.errors);
+      mt.errors.clear();
+      report.against_truth.push_back(std::move(mt));
+    }
+  }
+  replay::WriteMetricsJson(r.out + "/metrics.json", report);
+
+  std::ostringstream text;
+  const std::string name =
+      fs::path(r.log).lexically_normal().filename().string().empty()
+          ? fs::path(r.log).lexically_normal().parent_path().filename().string()
+          : fs::path(r.log).lexically_normal().filename().string();
+  text << replay::FormatPosterTable(report, report.methods,
+                                    "Log " + name + ": against " + r.log + "/" + report.reference +
+                                        (run.interrupted ? " (INTERRUPTED: partial)" : ""));
+  text << "\n" << replay::FormatJointTable(report, report.methods);
+  if (!report.against_truth.empty()) {
+    text << "\n"
+         << replay::FormatPosterTable(
+                report, report.against_truth,
+                "Against the truth (synthetic log: " + r.log + "/truth/data.csv)");
+    text << "\n" << replay::FormatJointTable(report, report.against_truth);
+  }
+  text << "\nper frame (median): reading the image " << Ms(replay::Median(run.read_ms))
+       << " ms, measuring " << Ms(replay::Median(run.measure_ms)) << " ms";
+  for (const replay::MethodRun& m : run.methods)
+    text << ", " << m.method << " estimate " << Ms(replay::Median(m.estimate_ms)) << " ms";
+  text << "\n";
+  if (run.skipped) text << "\n" << run.skipped << " frame(s) could not be read or measured\n";
+  WriteText(r.out + "/table.txt", text.str());
+  std::fputs(text.str().c_str(), stdout);
+
+  ReplaySummary s;
+  s.interrupted = run.interrupted;
+  if (r.plots) {
+    s.plot_error = Plot(r.out);
+    if (s.plot_error.empty())
+      std::printf("\nplots: %s/plots/ (summary.png, <joint>.png, error_histograms.png)\n",
+                  r.out.c_str());
+    else
+      std::fprintf(stderr, "\nno plots: %s\n", s.plot_error.c_str());
+  }
+  std::printf("metrics: %s/metrics.json; per-frame states and errors: %s/<method>/\n",
+              r.out.c_str(), r.out.c_str());
+  std::fflush(stdout);
+  return s;
+}
+
+namespace {
+
+struct ReplayArgs {
+  ReplayRequest request;
+  std::vector<std::string> methods = {"joint", "sequential"};
+};
+
+}  // namespace
+
+void RegisterReplayCommand(CLI::App& app) {
+  auto a = std::make_shared<ReplayArgs>();
+  CLI::App* c = app.add_subcommand(
+      "replay", "Replay a log with each method and compare with the rover's own sensors");
+  c->add_option("log", a->request.log, "Log folder")->required();
+  c->add_option("--out", a->request.out, "Output folder (metrics.json, plots/, <method>/)")
+      ->required();
+  c->add_option("--methods", a->methods, "Methods to run, comma-separated: joint,sequential")
+      ->check(CLI::IsMember({"joint", "sequential"}))
+      ->delimiter(',')
+      ->capture_default_str();
+  c->add_option("--rover", a->request.rover, "Rover file (default: the log's rover.yaml)");
+  c->add_option("--camera", a->request.camera, "Camera file (default: the log's camera.yaml)");
+  c->add_option("--measurements", a->request.measurements,
+                "Use a measurements.jsonl from `optikin measure` instead of the images");
+  c->add_flag(
+      "--no-plots", [a](std::int64_t) { a->request.plots = false; }, "Do not draw the plots");
+  c->callback([a] {
+    a->request.methods.clear();
+    for (const std::string& m : a->methods)
+      if (std::find(a->request.methods.begin(), a->request.methods.end(), m) ==
+          a->request.methods.end())
+        a->request.methods.push_back(m);
+    const ReplaySummary s = Replay(a->request);
+    if (s.interrupted) throw Interrupted();
+  });
+}
+
+}  // namespace optikin::tools
