@@ -27,6 +27,10 @@ if [ -n "$sanitize" ]; then
   build_type=RelWithDebInfo
   flags=("-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG")
 fi
+# Unity builds: each target's sources compiled 16 at a time, so Ceres, Eigen and OpenCV headers
+# are parsed once per batch instead of once per file (Release from scratch: 3.1 instead of
+# 4.2 min on 2 cores).
 cmake -S "$root" -B "$dir" -DCMAKE_BUILD_TYPE="$build_type" -DOPTIKIN_WERROR=ON \
+  -DCMAKE_UNITY_BUILD=ON -DCMAKE_UNITY_BUILD_BATCH_SIZE=16 \
   -DOPTIKIN_BUILD_TESTS="$tests" -DOPTIKIN_SANITIZE="$sanitize" "${flags[@]}" "${extra[@]}" >/dev/null
 cmake --build "$dir" -j"$(nproc)"

@@ -16,7 +16,7 @@ namespace optikin::sim {
 namespace {
 
 namespace fs = std::filesystem;
-const std::string kRover = std::string(OPTIKIN_SOURCE_DIR) + "/calib/rover.yaml";
+const std::string kSynthRover = std::string(OPTIKIN_SOURCE_DIR) + "/calib/rover.yaml";
 
 std::string Dir(const std::string& name) {
   const std::string d =
@@ -45,7 +45,7 @@ SynthOptions Small() {
 
 TEST(Synthesize, WritesALogTheReaderAccepts) {
   const std::string d = Dir("basic");
-  const SynthResult r = Synthesize(kRover, Small(), d);
+  const SynthResult r = Synthesize(kSynthRover, Small(), d);
   EXPECT_EQ(r.frames_written, 5);
   const io::Log log = io::ReadLog(d);
   ASSERT_EQ(log.frames.size(), 5u);
@@ -64,7 +64,7 @@ TEST(Synthesize, WritesALogTheReaderAccepts) {
   const io::RoverSetup truth = io::ReadRoverSetup(d + "/truth/rover.yaml");
   EXPECT_EQ(truth.rover.state_names, nominal.rover.state_names);
   // Refuses to write into a folder that already holds a log.
-  EXPECT_THROW(Synthesize(kRover, Small(), d), UsageError);
+  EXPECT_THROW(Synthesize(kSynthRover, Small(), d), UsageError);
   fs::remove_all(d);
 }
 
@@ -72,9 +72,9 @@ TEST(Synthesize, SameSeedSameFiles) {
   const std::string a = Dir("seed_a"), b = Dir("seed_b");
   SynthOptions o = Small();
   o.threads = 1;
-  Synthesize(kRover, o, a);
+  Synthesize(kSynthRover, o, a);
   o.threads = 2;  // the thread count must not change the result
-  Synthesize(kRover, o, b);
+  Synthesize(kSynthRover, o, b);
   for (const char* f : {"cam0/data.csv", "reference/data.csv", "truth/data.csv", "rover.yaml",
                         "cam0/data/300000000.png"})
     EXPECT_EQ(Slurp(a + "/" + f), Slurp(b + "/" + f)) << f;
@@ -86,7 +86,7 @@ TEST(Synthesize, CalibrationPresetRendersAPerturbedTruth) {
   const std::string d = Dir("calib");
   SynthOptions o = Small();
   o.preset = "calibration";
-  Synthesize(kRover, o, d);
+  Synthesize(kSynthRover, o, d);
   const kinematics::RoverModel nominal = io::ReadRover(d + "/rover.yaml");
   const kinematics::RoverModel truth = io::ReadRover(d + "/truth/rover.yaml");
   const auto& js = truth.joints[std::size_t(truth.JointIndex("front_steer"))];
@@ -106,7 +106,7 @@ TEST(Synthesize, JpegAndMotionBlurOptions) {
   SynthOptions o = Small();
   o.jpeg = true;
   o.motion_blur_samples = 3;
-  Synthesize(kRover, o, d);
+  Synthesize(kSynthRover, o, d);
   const io::Log log = io::ReadLog(d);
   ASSERT_FALSE(log.frames.empty());
   EXPECT_EQ(log.frames[0].filename.substr(log.frames[0].filename.size() - 4), ".jpg");
@@ -114,10 +114,10 @@ TEST(Synthesize, JpegAndMotionBlurOptions) {
   fs::remove_all(d);
   SynthOptions bad = Small();
   bad.motion_blur_samples = 0;
-  EXPECT_THROW(Synthesize(kRover, bad, Dir("bad")), UsageError);
+  EXPECT_THROW(Synthesize(kSynthRover, bad, Dir("bad")), UsageError);
   bad = Small();
   bad.fps = 0;
-  EXPECT_THROW(Synthesize(kRover, bad, Dir("bad")), UsageError);
+  EXPECT_THROW(Synthesize(kSynthRover, bad, Dir("bad")), UsageError);
 }
 
 TEST(Synthesize, DroppedFramesLeaveGapsAndNoTruth) {
@@ -125,7 +125,7 @@ TEST(Synthesize, DroppedFramesLeaveGapsAndNoTruth) {
   SynthOptions o = Small();
   o.duration_s = 2.0;
   o.frame_drop_probability = 0.3;
-  const SynthResult r = Synthesize(kRover, o, d);
+  const SynthResult r = Synthesize(kSynthRover, o, d);
   EXPECT_EQ(r.frames_written + r.frames_dropped, 20);
   EXPECT_GT(r.frames_dropped, 0);
   const io::Log log = io::ReadLog(d);

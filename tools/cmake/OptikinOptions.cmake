@@ -6,6 +6,14 @@ if(OPTIKIN_WERROR)
   target_compile_options(optikin_warnings INTERFACE -Werror)
 endif()
 
+# Unity builds (tools/build.sh turns them on: a third less compile time for the test suite):
+# inside a unity file GCC sees the anonymous-namespace types of each included .cc as if they came
+# from a header and warns about classes that use them; that is what the anonymous namespace is
+# for here, so not a warning.
+if(CMAKE_UNITY_BUILD AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(optikin_warnings INTERFACE -Wno-subobject-linkage)
+endif()
+
 if(OPTIKIN_SANITIZE)
   string(REPLACE "," ";" _optikin_sanitizers "${OPTIKIN_SANITIZE}")
   foreach(_s IN LISTS _optikin_sanitizers)

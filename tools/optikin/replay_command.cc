@@ -38,9 +38,9 @@ extern "C" void OnSigint(int) {
 }
 
 // A one-line progress bar on a terminal; a line every 10% otherwise (logs, CI).
-class Progress {
+class ReplayProgress {
  public:
-  explicit Progress(std::string what) : what_(std::move(what)), tty_(isatty(STDERR_FILENO)) {}
+  explicit ReplayProgress(std::string what) : what_(std::move(what)), tty_(isatty(STDERR_FILENO)) {}
   void operator()(std::size_t done, std::size_t total) {
     const double s = std::chrono::duration<double>(Clock::now() - start_).count();
     const double fps = s > 0 ? double(done) / s : 0;
@@ -163,7 +163,7 @@ ReplaySummary Replay(const ReplayRequest& r) {
         {m, r.out + "/" + m + "/states.csv", r.out + "/" + m + "/covariance.jsonl"});
   }
   o.measurements_file = r.measurements;
-  Progress progress("replay");
+  ReplayProgress progress("replay");
   o.progress = [&progress](std::size_t d, std::size_t n) { progress(d, n); };
   o.skipped = [](TimestampNs t, const std::string& why) {
     std::fprintf(stderr, "\nskipped frame %lld: %s\n", (long long)t, why.c_str());
