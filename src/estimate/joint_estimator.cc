@@ -21,6 +21,15 @@ using measure::MeasurementType;
 
 namespace {
 
+// Ends a solve at its first rejected step (see the joint limits in Estimate).
+class StopAtRejectedStep : public ceres::IterationCallback {
+ public:
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
+    return summary.iteration > 0 && !summary.step_is_successful ? ceres::SOLVER_ABORT
+                                                                : ceres::SOLVER_CONTINUE;
+  }
+};
+
 enum class Kind { kAngle, kLength, kWheel };
 
 // L with L^T L = P^-1 (P = U U^T, L = U^-1); a tiny ridge if P is not numerically positive.
@@ -274,13 +283,6 @@ struct JointEstimator::Impl {
             new WheelFlowCost(kin, kin_prev, rover.cam_from_mount, joint, std::move(obs)), nullptr,
             x.data(), x_prev.data());
     }
-    for (int s = 0; s < n; ++s) {
-      if (std::isfinite(lower[std::size_t(s)]))
-        problem.SetParameterLowerBound(x.data(), s, lower[std::size_t(s)]);
-      if (std::isfinite(upper[std::size_t(s)]))
-        problem.SetParameterUpperBound(x.data(), s, upper[std::size_t(s)]);
-    }
-
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
     so.max_num_iterations = opt.max_iterations;
@@ -293,7 +295,34 @@ struct JointEstimator::Impl {
     so.initial_trust_region_radius = 1e8;
     ceres::Solver::Summary summary;
     const auto t_solve = std::chrono::steady_clock::now();
+    // Joint limits. With bounds, Ceres' trust region projects every step and line-searches along
+    // it, evaluating each Jacobian twice: 1.5x the solve time, while the limits rarely bind. So
+    // the solve runs without them first, and a solution inside the limits is the bounded
+    // problem's solution too. It is redone from the same start with the limits as bounds when
+    // the solution is outside them, and also as soon as a step is rejected: the prediction was
+    // far from the solution (a start, a wheel whose speed is not known yet), and there the
+    // bounded solver's line search finds it in a third of the iterations.
+    const Eigen::VectorXd x_start = x, x_prev_start = x_prev;
+    StopAtRejectedStep stop_at_rejected_step;
+    so.callbacks.push_back(&stop_at_rejected_step);
     ceres::Solve(so, &problem, &summary);
+    so.callbacks.clear();
+    bool outside = summary.termination_type == ceres::USER_FAILURE;
+    for (int s = 0; s < n; ++s)
+      outside = outside || x[s] < lower[std::size_t(s)] || x[s] > upper[std::size_t(s)];
+    if (outside) {
+      x = x_start;
+      x_prev = x_prev_start;
+      for (int s = 0; s < n; ++s) {
+        if (std::isfinite(lower[std::size_t(s)]))
+          problem.SetParameterLowerBound(x.data(), s, lower[std::size_t(s)]);
+        if (std::isfinite(upper[std::size_t(s)]))
+          problem.SetParameterUpperBound(x.data(), s, upper[std::size_t(s)]);
+      }
+      ceres::Solve(so, &problem, &summary);
+      for (int s = 0; s < n; ++s)
+        st.at_limit = st.at_limit || x[s] <= lower[std::size_t(s)] || x[s] >= upper[std::size_t(s)];
+    }
     const auto t_cov = std::chrono::steady_clock::now();
     st.solve_ms = std::chrono::duration<double, std::milli>(t_cov - t_solve).count();
     st.iterations = int(summary.iterations.size()) - 1;

@@ -258,6 +258,29 @@ TEST(JointEstimator, ExactMeasurementsGiveTheExactState) {
   EXPECT_GE(estimates[1].status.used[3], 60);  // flow tracks used (at most 20 per wheel)
 }
 
+TEST(JointEstimator, AJointPulledPastItsLimitStopsAtTheLimit) {
+  // The estimator's rover allows front_steer 0.02 rad less than the drive reaches: the solve
+  // without bounds lands outside, and the bounded solve puts it on the limit.
+  kinematics::RoverModel rover = Rover();
+  const int s = rover.StateIndex("front_steer");
+  double lowest = INFINITY;
+  for (int k = 0; k < 6; ++k) lowest = std::min(lowest, StateAt(0.1 * k)[std::size_t(s)]);
+  kinematics::Joint& joint = rover.joints[std::size_t(rover.JointIndex("front_steer"))];
+  joint.upper = joint.zero_offset + lowest - 0.02;
+  JointEstimator est(rover);
+  const auto estimates = RunDrive(est, 6, Exact(), 1);
+  for (std::size_t k = 0; k < estimates.size(); ++k) {
+    const StateEstimate& e = estimates[k];
+    ASSERT_TRUE(e.status.estimated) << k << " " << e.status.message;
+    EXPECT_TRUE(e.status.at_limit) << k;
+    EXPECT_LE(e.state[s], lowest - 0.02 + 1e-12) << k;
+    EXPECT_NEAR(e.state[s], lowest - 0.02, 1e-6) << k;
+  }
+  // Within the limits nothing is at a limit.
+  JointEstimator free_est(Rover());
+  for (const StateEstimate& e : RunDrive(free_est, 6, Exact(), 1)) EXPECT_FALSE(e.status.at_limit);
+}
+
 TEST(SequentialEstimator, ExactMeasurementsGiveTheExactState) {
   SequentialEstimator est(Rover());
   const auto estimates = RunDrive(est, 6, Exact(), 1);

@@ -17,6 +17,7 @@ struct FrameStatus {
   bool initialised = false;    // started afresh: first frame, or after a gap or a failure
   bool frame_dropped = false;  // more than 1.5 nominal frame periods since the previous frame
   bool covariance_ok = false;  // the covariance was computed (else it is the prior's)
+  bool at_limit = false;       // a joint ended on one of its limits
   int iterations = 0;
   double final_cost = 0;  // 1/2 sum of squared whitened (robustified) residuals
   int num_residuals = 0;
