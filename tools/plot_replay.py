@@ -22,6 +22,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib import ticker  # noqa: E402
 
 COLOURS = {"joint": "#1f77b4", "sequential": "#d62728"}
 FALLBACK = ["#2ca02c", "#9467bd", "#8c564b"]
@@ -184,6 +185,9 @@ def main(out_dir):
         ax.invert_yaxis()
         ax.grid(axis="x", alpha=0.3)
     ax_mae.set_xscale("log")
+    ax_mae.xaxis.set_major_locator(ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    ax_mae.xaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: "%g" % v))
+    ax_mae.xaxis.set_minor_formatter(ticker.NullFormatter())
     ax_mae.set_xlabel("MAE (deg or mm, log scale)")
     ax_mae.legend(fontsize=8)
     ax_cov.axvline(95.4, color="black", lw=0.8, ls="--")
