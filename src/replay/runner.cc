@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <future>
 #include <memory>
 #include <optional>
 
@@ -82,6 +83,15 @@ RunResult RunLog(const io::Log& log, const io::RoverSetup& setup, const RunOptio
   if (!o.measurements_out.empty() && measurer)
     measurements_out = std::make_unique<io::MeasurementsWriter>(o.measurements_out);
 
+  // Images are decoded one frame ahead on a second thread (decoding a 1280 x 1024 PNG takes
+  // longer than measuring and estimating it); the results are the same as decoding in turn.
+  std::future<Image> next_image;
+  auto read_async = [&](std::size_t i) {
+    return std::async(o.prefetch_images ? std::launch::async : std::launch::deferred,
+                      [path = log.ImagePath(i)] { return io::ReadImage(path); });
+  };
+  if (measurer && !log.frames.empty()) next_image = read_async(0);
+
   RunResult result;
   result.frames = log.frames.size();
   measure::FrameMeasurements pending;
@@ -114,7 +124,9 @@ RunResult RunLog(const io::Log& log, const io::RoverSetup& setup, const RunOptio
       }
     } else {
       try {
-        const Image im = io::ReadImage(log.ImagePath(i));
+        std::future<Image> this_image = std::move(next_image);
+        if (i + 1 < log.frames.size()) next_image = read_async(i + 1);
+        const Image im = this_image.get();  // rethrows the reader's error
         read_ms = MsSince(t_measure);
         Eigen::VectorXd x;
         const bool have = gating.Predict(t, &x);

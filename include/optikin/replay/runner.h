@@ -26,6 +26,9 @@ struct RunOptions {
   estimate::JointOptions joint;
   std::string measurements_file;  // read these instead of measuring the images (empty: measure)
   std::string measurements_out;   // also write what was measured here (empty: no)
+  // Decode the next frame's image on a second thread while this one is measured and estimated
+  // (same results; false: one thread).
+  bool prefetch_images = true;
   // Called after every frame with (frames done, frames in the log).
   std::function<void(std::size_t, std::size_t)> progress;
   // Called for every frame that could not be measured, with its time stamp and the reason.
@@ -49,8 +52,9 @@ struct RunResult {
   int unmatched = 0;          // measurement lines (--measurements) for no camera frame
   bool interrupted = false;
   std::vector<MethodRun> methods;  // in RunOptions::methods order
-  // Per processed frame [ms]: reading and decoding the image, and measuring it (0 when the
-  // measurements come from a file).
+  // Per processed frame [ms]: waiting for the image to be read and decoded (with prefetching,
+  // only what the decoding thread had not finished), and measuring it (0 when the measurements
+  // come from a file).
   std::vector<double> read_ms, measure_ms;
 };
 
