@@ -242,12 +242,15 @@ TEST(Cli, ReplayComparesBothMethodsWithTheReference) {
   } else {
     EXPECT_NE(r.out.find("no plots"), std::string::npos) << r.out;
   }
-  // A second run into the same folder leaves nothing of the first one behind.
+  // A second run into the same folder leaves nothing of the first one behind, and nothing but
+  // what a replay writes is removed.
+  std::ofstream(out / "notes.txt") << "mine";
   r = RunOptikin("replay " + log.string() + " --out " + out.string() +
                  " --methods joint --no-plots");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_FALSE(std::filesystem::exists(out / "sequential"));
   EXPECT_FALSE(std::filesystem::exists(out / "plots"));
+  EXPECT_TRUE(std::filesystem::exists(out / "notes.txt"));
   EXPECT_EQ(ReadJson(out / "metrics.json")["methods"].size(), 1u);
   // A log without reference sensors or truth: a clear input error.
   std::filesystem::remove_all(log / "reference");

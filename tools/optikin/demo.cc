@@ -80,6 +80,7 @@ void EnsureSample(const DemoArgs& a, const std::string& dir) {
 
 void RunDemo(const DemoArgs& a) {
   const auto start = std::chrono::steady_clock::now();
+  if (!fs::is_regular_file(a.rover)) throw IoError(a.rover + ": cannot read the rover file");
   std::printf(
       "optikin demo: a rendered rover log replayed with the joint estimator and the "
       "poster's sequential method, against the rover's own (simulated) sensors\n\n");

@@ -121,6 +121,29 @@ std::string Plot(const std::string& dir) {
   return {};
 }
 
+// Every file a replay writes into `dir`, and then its sub-folders if that left them empty.
+void RemoveReplayOutputs(const std::string& dir) {
+  std::error_code ec;
+  for (const char* f : {"metrics.json", "table.txt", "metrics.json.partial"})
+    fs::remove(dir + "/" + f, ec);
+  if (fs::is_directory(dir + "/plots", ec)) {
+    for (const auto& e : fs::directory_iterator(dir + "/plots", ec)) {
+      const std::string ext = e.path().extension().string();
+      if (ext == ".png" || e.path().filename() == "plot.log") fs::remove(e.path(), ec);
+    }
+    if (fs::is_empty(dir + "/plots", ec)) fs::remove(dir + "/plots", ec);
+  }
+  for (const char* m : {"joint", "sequential"}) {
+    const std::string sub = dir + "/" + m;
+    if (!fs::is_directory(sub, ec)) continue;
+    for (const char* f :
+         {"states.csv", "covariance.jsonl", "errors.csv", "errors_truth.csv", "states.csv.partial",
+          "covariance.jsonl.partial", "errors.csv.partial", "errors_truth.csv.partial"})
+      fs::remove(sub + "/" + f, ec);
+    if (fs::is_empty(sub, ec)) fs::remove(sub, ec);
+  }
+}
+
 std::string Ms(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.2f", v);
@@ -151,10 +174,10 @@ ReplaySummary Replay(const ReplayRequest& r) {
     setup.camera = io::ReadCamera(log.camera_file);
   const std::vector<replay::JointInfo> joints = replay::DescribeJoints(setup.rover);
 
-  // A second run into the same folder replaces the first one's results whole.
+  // A second run into the same folder replaces the first one's results whole. Only the files
+  // a replay writes are removed (the folder may hold a user's own files too).
   fs::create_directories(r.out);
-  for (const char* stale : {"metrics.json", "table.txt", "plots", "joint", "sequential"})
-    fs::remove_all(r.out + "/" + stale);
+  RemoveReplayOutputs(r.out);
 
   replay::RunOptions o;
   for (const std::string& m : r.methods) {
