@@ -393,7 +393,61 @@ struct Measurer::Impl {
 
   // --- colour markers --------------------------------------------------------------------
 
+  // What of the rover can stand between the camera and a marker: every tag's plate (the black
+  // square and its one-cell white border, as the renderer draws it) and every box, in the
+  // camera frame at this frame's pose.
+  struct Occluder {
+    Rigid3d from_cam;  // occluder frame from camera frame
+    Vec3d half;        // box: half sizes; plate: (half extent, half extent, 0)
+    int link = -1;
+    bool plate = false;
+  };
+  std::vector<Occluder> Occluders(const std::vector<Rigid3d>& poses) const {
+    std::vector<Occluder> out;
+    for (std::size_t l = 0; l < rover.links.size(); ++l) {
+      const Rigid3d cam_from_link = CamFromLink(poses, int(l));
+      for (const auto& t : rover.links[l].tags) {
+        const double h = 0.625 * t.size;  // 10 cells of size / 8
+        out.push_back({(cam_from_link * t.link_from_tag).Inverse(), Vec3d(h, h, 0), int(l), true});
+      }
+      for (const auto& b : rover.links[l].boxes)
+        out.push_back({(cam_from_link * b.link_from_box).Inverse(), 0.5 * b.size, int(l), false});
+    }
+    return out;
+  }
+  // True when the segment from the camera to p (camera frame) passes through an occluder before
+  // p. The marker's own link's boxes are skipped: the marker sits on their surface.
+  static bool Occluded(const std::vector<Occluder>& occluders, const Vec3d& p, int link) {
+    for (const Occluder& oc : occluders) {
+      if (!oc.plate && oc.link == link) continue;
+      const Vec3d o = oc.from_cam.t, d = oc.from_cam.R * p;  // point o + s d, s in (0, 1)
+      const double s_max = 1 - 1e-3;
+      if (oc.plate) {
+        if (!(std::abs(d[2]) > 1e-12)) continue;
+        const double s = -o[2] / d[2];
+        if (!(s > 1e-6 && s < s_max)) continue;
+        if (std::abs(o[0] + s * d[0]) < oc.half[0] && std::abs(o[1] + s * d[1]) < oc.half[1])
+          return true;
+      } else {
+        double lo = 1e-6, hi = s_max;
+        for (int k = 0; k < 3 && lo < hi; ++k) {
+          if (std::abs(d[k]) < 1e-12) {
+            if (std::abs(o[k]) > oc.half[k]) hi = -1;
+            continue;
+          }
+          double a = (-oc.half[k] - o[k]) / d[k], b = (oc.half[k] - o[k]) / d[k];
+          if (a > b) std::swap(a, b);
+          lo = std::max(lo, a);
+          hi = std::min(hi, b);
+        }
+        if (lo < hi) return true;
+      }
+    }
+    return false;
+  }
+
   void ColourMarkers(const cv::Mat& rgb, const std::vector<Rigid3d>& poses, FrameMeasurements* fm) {
+    const std::vector<Occluder> occluders = Occluders(poses);
     for (std::size_t l = 0; l < rover.links.size(); ++l) {
       for (const auto& mk : rover.links[l].colour_markers) {
         const Rigid3d cam_from_link = CamFromLink(poses, int(l));
@@ -418,6 +472,19 @@ struct Measurer::Impl {
           outline.emplace_back(int(std::lround(uv[0] * 8)), int(std::lround(uv[1] * 8)));
         }
         if (outline.size() < 3) continue;
+        // Partly hidden by the rover itself (a tag plate, a beam): its visible part's centroid
+        // is not the marker's centre (1-1.4 px off on rendered logs), so drop it. Tested on the
+        // centre and on a rim 15% wider than the marker (the image blurs its edge).
+        bool hidden = Occluded(occluders, c, int(l));
+        for (int k = 0; k < 16 && !hidden; ++k) {
+          const double a = 2 * kPi * k / 16;
+          hidden = Occluded(occluders, c + 1.15 * mk.radius * (std::cos(a) * e1 + std::sin(a) * e2),
+                            int(l));
+        }
+        if (hidden) {
+          ++fm->markers_dropped;
+          continue;
+        }
         const double pred_area = std::abs(cv::contourArea(outline)) / 64.0;
         const double g = opt.colour_gate_px;
         const cv::Rect box = cv::Rect(cv::Point(int(umin - g), int(vmin - g)),

@@ -207,6 +207,52 @@ TEST(Measure, HalfShadowedColourMarkerIsDroppedNotShifted) {
   EXPECT_GE(f.markers_dropped, 1);
 }
 
+TEST(Measure, ColourMarkerPartlyBehindATagPlateIsDroppedNotShifted) {
+  // A tag plate on the mount, halfway to marker A_left and facing the camera, its edge a third
+  // of the marker's radius short of the marker's centre line: about a quarter of the marker is
+  // hidden, too little for the area test, enough to pull the centroid by ~1 px.
+  io::RoverSetup rig = Rig();
+  kinematics::RoverModel& rover = rig.rover;
+  const auto& q = kStates[0];
+  std::vector<Rigid3d> poses;
+  kinematics::ForwardKinematics(rover, q.data(), &poses);
+  const int l = rover.LinkIndex("front_axle");
+  const kinematics::ColourMarker* a = nullptr;
+  for (const auto& mk : rover.links[std::size_t(l)].colour_markers)
+    if (mk.name == "A_left") a = &mk;
+  ASSERT_NE(a, nullptr);
+  const Vec3d c = rover.cam_from_mount * poses[std::size_t(l)] * a->p_in_link;  // camera frame
+  const double f = 0.5, size = 0.04, half = 0.625 * size;
+  const Vec3d z = -c.normalized();  // the plate faces the camera
+  const Vec3d u = z.unitOrthogonal(), v = z.cross(u);
+  kinematics::AprilTagMarker plate;
+  plate.id = 300;
+  plate.size = size;
+  Rigid3d cam_from_plate;
+  cam_from_plate.R.col(0) = u;
+  cam_from_plate.R.col(1) = v;
+  cam_from_plate.R.col(2) = z;
+  cam_from_plate.t = f * c + (f * a->radius / 3 + half) * u;
+  plate.link_from_tag = rover.cam_from_mount.Inverse() * cam_from_plate;  // mount = link 0
+  rover.links[0].tags.push_back(plate);
+
+  sim::RenderOptions o;
+  o.shadows = false;
+  const sim::Renderer r(rover, rig.camera, o);
+  const Image im = r.Render(q.data(), {}, {}, 0);
+  auto seen = [&](const kinematics::RoverModel& model, const std::string& id) {
+    Measurer meas(model, rig.camera);
+    const FrameMeasurements fm = meas.Measure(im, 0, q.data());
+    for (const Measurement* m : OfType(fm, MeasurementType::kColourMarker))
+      if (m->id == id) return PixelError(*m, Truth(q.data()).at(id));
+    return -1.0;
+  };
+  EXPECT_LT(seen(rover, "A_left"), 0) << "reported although a quarter of it is hidden";
+  EXPECT_GE(seen(rover, "A_right"), 0);
+  // A measurer that does not know of the plate sees the marker, off its centre.
+  EXPECT_GT(seen(Rig().rover, "A_left"), 0.3);
+}
+
 TEST(Measure, CorrectionMarkerSeenWhenFacingTheCameraAndGivesTheWheelAngle) {
   const sim::Renderer r(Rig().rover, Rig().camera, sim::RenderOptions());
   Measurer meas(Rig().rover, Rig().camera);
