@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <deque>
 #include <future>
 #include <memory>
 #include <optional>
@@ -83,14 +84,18 @@ RunResult RunLog(const io::Log& log, const io::RoverSetup& setup, const RunOptio
   if (!o.measurements_out.empty() && measurer)
     measurements_out = std::make_unique<io::MeasurementsWriter>(o.measurements_out);
 
-  // Images are decoded one frame ahead on a second thread (decoding a 1280 x 1024 PNG takes
-  // longer than measuring and estimating it); the results are the same as decoding in turn.
-  std::future<Image> next_image;
-  auto read_async = [&](std::size_t i) {
-    return std::async(o.prefetch_images ? std::launch::async : std::launch::deferred,
-                      [path = log.ImagePath(i)] { return io::ReadImage(path); });
+  // Images are decoded ahead on other threads, kPrefetch frames at a time: decoding a
+  // 1280 x 1024 PNG takes twice as long as measuring and estimating it. The results are the
+  // same as decoding in turn.
+  constexpr std::size_t kPrefetch = 2;
+  std::deque<std::future<Image>> ahead;  // images of frames i, i + 1, ...
+  std::size_t next_to_read = 0;
+  auto read_ahead = [&](std::size_t upto) {
+    for (; next_to_read < std::min(upto, log.frames.size()); ++next_to_read)
+      ahead.push_back(
+          std::async(o.prefetch_images ? std::launch::async : std::launch::deferred,
+                     [path = log.ImagePath(next_to_read)] { return io::ReadImage(path); }));
   };
-  if (measurer && !log.frames.empty()) next_image = read_async(0);
 
   RunResult result;
   result.frames = log.frames.size();
@@ -124,8 +129,9 @@ RunResult RunLog(const io::Log& log, const io::RoverSetup& setup, const RunOptio
       }
     } else {
       try {
-        std::future<Image> this_image = std::move(next_image);
-        if (i + 1 < log.frames.size()) next_image = read_async(i + 1);
+        read_ahead(i + 1 + kPrefetch);
+        std::future<Image> this_image = std::move(ahead.front());
+        ahead.pop_front();
         const Image im = this_image.get();  // rethrows the reader's error
         read_ms = MsSince(t_measure);
         Eigen::VectorXd x;

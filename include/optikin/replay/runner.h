@@ -26,8 +26,8 @@ struct RunOptions {
   estimate::JointOptions joint;
   std::string measurements_file;  // read these instead of measuring the images (empty: measure)
   std::string measurements_out;   // also write what was measured here (empty: no)
-  // Decode the next frame's image on a second thread while this one is measured and estimated
-  // (same results; false: one thread).
+  // Decode the next two frames' images on other threads while this one is measured and
+  // estimated (same results; false: one thread).
   bool prefetch_images = true;
   // Called after every frame with (frames done, frames in the log).
   std::function<void(std::size_t, std::size_t)> progress;
