@@ -121,14 +121,31 @@ TEST(Cli, MeasureWritesOneLinePerFrameAndSkipsACorruptFrame) {
   std::filesystem::remove_all(out);
 }
 
+// A log rendered by `optikin synth ARGS` into a fresh temporary folder, and an output folder
+// beside it; both removed when the test ends.
+struct RenderedLog {
+  std::filesystem::path log, out;
+  Result synth;
+  RenderedLog(const std::string& name, const std::string& synth_args)
+      : log(std::filesystem::temp_directory_path() /
+            ("optikin_cli_" + name + "_" + std::to_string(getpid()))),
+        out(log.string() + "_out") {
+    std::filesystem::remove_all(log);
+    std::filesystem::remove_all(out);
+    synth = RunOptikin("synth " + synth_args + " --out " + log.string());
+  }
+  ~RenderedLog() {
+    std::filesystem::remove_all(log);
+    std::filesystem::remove_all(out);
+  }
+};
+
 TEST(Cli, EstimateWritesOneRowPerFrameForBothMethods) {
-  const auto log =
-      std::filesystem::temp_directory_path() / ("optikin_cli_estimate_" + std::to_string(getpid()));
-  const auto out = std::filesystem::path(log.string() + "_out");
-  std::filesystem::remove_all(log);
-  std::filesystem::remove_all(out);
-  Result r = RunOptikin("synth --preset short --duration 1.2 --fps 5 --out " + log.string());
-  ASSERT_EQ(r.code, 0) << r.out;
+  const RenderedLog rendered("estimate", "--preset short --duration 1.2 --fps 5");
+  ASSERT_EQ(rendered.synth.code, 0) << rendered.synth.out;
+  const auto& log = rendered.log;
+  const auto& out = rendered.out;
+  Result r;
   r = RunOptikin("estimate " + log.string() + " --out " + out.string() +
                  " --method both --write-measurements");
   ASSERT_EQ(r.code, 0) << r.out;
@@ -168,8 +185,6 @@ TEST(Cli, EstimateWritesOneRowPerFrameForBothMethods) {
   EXPECT_EQ(r.code, 2) << r.out;
   r = RunOptikin("estimate " + log.string() + " --out " + out.string() + " --use tags,lasers");
   EXPECT_EQ(r.code, 2) << r.out;
-  std::filesystem::remove_all(log);
-  std::filesystem::remove_all(out);
 }
 
 TEST(Cli, ErrorsHaveDocumentedExitCodes) {
@@ -202,13 +217,11 @@ nlohmann::json ReadJson(const std::filesystem::path& path) {
 }
 
 TEST(Cli, ReplayComparesBothMethodsWithTheReference) {
-  const auto log =
-      std::filesystem::temp_directory_path() / ("optikin_cli_replay_" + std::to_string(getpid()));
-  const auto out = std::filesystem::path(log.string() + "_out");
-  std::filesystem::remove_all(log);
-  std::filesystem::remove_all(out);
-  Result r = RunOptikin("synth --preset short --duration 2.0 --fps 5 --out " + log.string());
-  ASSERT_EQ(r.code, 0) << r.out;
+  const RenderedLog rendered("replay", "--preset short --duration 2.0 --fps 5");
+  ASSERT_EQ(rendered.synth.code, 0) << rendered.synth.out;
+  const auto& log = rendered.log;
+  const auto& out = rendered.out;
+  Result r;
   r = RunOptikin("replay " + log.string() + " --out " + out.string());
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("front_axle_roll"), std::string::npos) << r.out;
@@ -260,18 +273,14 @@ TEST(Cli, ReplayComparesBothMethodsWithTheReference) {
   EXPECT_NE(r.out.find("reference/data.csv"), std::string::npos) << r.out;
   r = RunOptikin("replay " + log.string() + " --out " + out.string() + " --methods joint,guess");
   EXPECT_EQ(r.code, 2) << r.out;
-  std::filesystem::remove_all(log);
-  std::filesystem::remove_all(out);
 }
 
 TEST(Cli, ReplayStopsCleanlyOnCtrlCAndKeepsWhatItComputed) {
-  const auto log =
-      std::filesystem::temp_directory_path() / ("optikin_cli_sigint_" + std::to_string(getpid()));
-  const auto out = std::filesystem::path(log.string() + "_out");
-  std::filesystem::remove_all(log);
-  std::filesystem::remove_all(out);
-  Result r = RunOptikin("synth --preset short --duration 1.0 --fps 5 --out " + log.string());
-  ASSERT_EQ(r.code, 0) << r.out;
+  const RenderedLog rendered("sigint", "--preset short --duration 1.0 --fps 5");
+  ASSERT_EQ(rendered.synth.code, 0) << rendered.synth.out;
+  const auto& log = rendered.log;
+  const auto& out = rendered.out;
+  Result r;
   // A long log from the five images, shown over and over (the estimates are nonsense; the
   // run only has to take long enough to be interrupted).
   {
@@ -312,8 +321,6 @@ TEST(Cli, ReplayStopsCleanlyOnCtrlCAndKeepsWhatItComputed) {
   const auto states = io::ReadStates((out / "joint" / "states.csv").string());
   EXPECT_EQ(int(states.timestamps_ns.size()), processed);
   EXPECT_FALSE(std::filesystem::exists(partial));
-  std::filesystem::remove_all(log);
-  std::filesystem::remove_all(out);
 }
 
 TEST(Cli, DemoRendersTheSampleOnceAndReplaysIt) {
