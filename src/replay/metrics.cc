@@ -161,7 +161,6 @@ MethodMetrics Compare(const std::string& method, const io::StatesTable& states,
       jm.coverage_2sigma = double(within) / n;
     } else {
       jm.mae = jm.rmse = jm.bias = jm.max_abs = jm.coverage_2sigma = kNaN;
-      if (!joints[j].wheel) jm.max_drift = kNaN;
     }
     if (!joints[j].wheel) jm.max_drift = kNaN;
     jm.valid_fraction = jm.frames_with_reference ? double(n) / jm.frames_with_reference : kNaN;

@@ -187,4 +187,19 @@ RunResult RunLog(const io::Log& log, const io::RoverSetup& setup, const RunOptio
   return result;
 }
 
+Report NewReport(const io::Log& log, const RunResult& run, const std::string& reference,
+                 std::vector<JointInfo> joints) {
+  Report r;
+  r.log = log.dir;
+  r.reference = reference;
+  r.frames = int(run.frames);
+  r.frames_processed = int(run.processed);
+  r.frames_skipped = run.skipped;
+  r.interrupted = run.interrupted;
+  if (log.frames.size() > 1)
+    r.duration_s = 1e-9 * double(log.frames.back().timestamp_ns - log.frames.front().timestamp_ns);
+  r.joints = std::move(joints);
+  return r;
+}
+
 }  // namespace optikin::replay

@@ -7,6 +7,8 @@
 #include <vector>
 
 #include "optikin/core/error.h"
+#include "optikin/io/log.h"
+#include "optikin/io/rover_io.h"
 
 namespace optikin::tools {
 
@@ -16,6 +18,12 @@ void RegisterSynthCommand(CLI::App& app);
 void RegisterMeasureCommand(CLI::App& app);
 void RegisterEstimateCommand(CLI::App& app);
 void RegisterReplayCommand(CLI::App& app);
+
+// The rover (and its camera) a command works with on `log`: `rover_file` or else the log's
+// rover.yaml (a usage error when neither is there), its camera replaced by `camera_file` or else
+// by the log's camera.yaml.
+io::RoverSetup LoadRoverSetup(const io::Log& log, const std::string& rover_file,
+                              const std::string& camera_file);
 
 // `optikin replay`, also run by `optikin demo` (docs/replay.md).
 struct ReplayRequest {

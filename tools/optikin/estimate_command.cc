@@ -40,16 +40,8 @@ struct EstimateArgs {
 void SummariseAgainstTruth(const io::Log& log, const kinematics::RoverModel& rover,
                            const std::vector<replay::MethodOutput>& outputs,
                            const replay::RunResult& run, const std::string& path) {
-  replay::Report report;
-  report.log = log.dir;
-  report.reference = "truth/data.csv";
-  report.frames = int(run.frames);
-  report.frames_processed = int(run.processed);
-  report.frames_skipped = run.skipped;
-  if (log.frames.size() > 1)
-    report.duration_s =
-        1e-9 * double(log.frames.back().timestamp_ns - log.frames.front().timestamp_ns);
-  report.joints = replay::DescribeJoints(rover);
+  replay::Report report =
+      replay::NewReport(log, run, "truth/data.csv", replay::DescribeJoints(rover));
   for (std::size_t k = 0; k < outputs.size(); ++k) {
     const io::StatesTable states = io::ReadStates(outputs[k].states_path);
     const auto truth = replay::AlignReference(*log.truth, report.joints, states.timestamps_ns);
@@ -65,15 +57,7 @@ void SummariseAgainstTruth(const io::Log& log, const kinematics::RoverModel& rov
 
 void Run(const EstimateArgs& a) {
   const io::Log log = io::ReadLog(a.log);
-  const std::string rover_file = !a.rover.empty() ? a.rover : log.rover_file;
-  if (rover_file.empty())
-    throw UsageError(a.log + " has no rover.yaml: give the rover with --rover");
-  io::RoverSetup setup = io::ReadRoverSetup(rover_file);
-  if (!a.camera.empty()) {
-    setup.camera = io::ReadCamera(a.camera);
-  } else if (!log.camera_file.empty()) {
-    setup.camera = io::ReadCamera(log.camera_file);
-  }
+  const io::RoverSetup setup = LoadRoverSetup(log, a.rover, a.camera);
   fs::create_directories(a.out);
 
   replay::RunOptions o;

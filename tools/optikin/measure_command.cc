@@ -40,10 +40,7 @@ void DrawCross(Image* im, const Vec2d& uv, const std::array<std::uint8_t, 3>& rg
 
 void Run(const MeasureArgs& a) {
   const io::Log log = io::ReadLog(a.log);
-  const std::string rover_file = !a.rover.empty() ? a.rover : log.rover_file;
-  if (rover_file.empty())
-    throw UsageError(a.log + " has no rover.yaml: give the rover with --rover");
-  const io::RoverSetup setup = io::ReadRoverSetup(rover_file);
+  const io::RoverSetup setup = LoadRoverSetup(log, a.rover, "");
   const io::JointTable* table = nullptr;
   if (a.predict == "reference") {
     if (!log.reference) throw UsageError(a.log + ": no reference/data.csv to predict from");

@@ -164,14 +164,7 @@ ReplaySummary Replay(const ReplayRequest& r) {
     throw InputError(r.log + "/reference/data.csv", "",
                      "missing: replay compares with the rover's own sensors (`optikin estimate` "
                      "estimates without them)");
-  const std::string rover_file = !r.rover.empty() ? r.rover : log.rover_file;
-  if (rover_file.empty())
-    throw UsageError(r.log + " has no rover.yaml: give the rover with --rover");
-  io::RoverSetup setup = io::ReadRoverSetup(rover_file);
-  if (!r.camera.empty())
-    setup.camera = io::ReadCamera(r.camera);
-  else if (!log.camera_file.empty())
-    setup.camera = io::ReadCamera(log.camera_file);
+  const io::RoverSetup setup = LoadRoverSetup(log, r.rover, r.camera);
   const std::vector<replay::JointInfo> joints = replay::DescribeJoints(setup.rover);
 
   // A second run into the same folder replaces the first one's results whole. Only the files
@@ -208,17 +201,8 @@ ReplaySummary Replay(const ReplayRequest& r) {
                  run.processed, run.frames);
   }
 
-  replay::Report report;
-  report.log = r.log;
-  report.reference = log.reference ? "reference/data.csv" : "truth/data.csv";
-  report.frames = int(run.frames);
-  report.frames_processed = int(run.processed);
-  report.frames_skipped = run.skipped;
-  report.interrupted = run.interrupted;
-  if (log.frames.size() > 1)
-    report.duration_s =
-        1e-9 * double(log.frames.back().timestamp_ns - log.frames.front().timestamp_ns);
-  report.joints = joints;
+  replay::Report report =
+      replay::NewReport(log, run, log.reference ? "reference/data.csv" : "truth/data.csv", joints);
   for (const replay::JointInfo& j : joints) {
     const auto it = log.reference_sigma.find(j.name);
     report.reference_sigma.push_back(log.reference && it != log.reference_sigma.end() ? it->second
@@ -247,10 +231,9 @@ ReplaySummary Replay(const ReplayRequest& r) {
   replay::WriteMetricsJson(r.out + "/metrics.json", report);
 
   std::ostringstream text;
-  const std::string name =
-      fs::path(r.log).lexically_normal().filename().string().empty()
-          ? fs::path(r.log).lexically_normal().parent_path().filename().string()
-          : fs::path(r.log).lexically_normal().filename().string();
+  fs::path log_path = fs::path(r.log).lexically_normal();
+  if (log_path.filename().empty()) log_path = log_path.parent_path();  // "LOG/"
+  const std::string name = log_path.filename().string();
   text << replay::FormatPosterTable(report, report.methods,
                                     "Log " + name + ": against " + r.log + "/" + report.reference +
                                         (run.interrupted ? " (INTERRUPTED: partial)" : ""));
@@ -322,6 +305,18 @@ void RegisterReplayCommand(CLI::App& app) {
     const ReplaySummary s = Replay(a->request);
     if (s.interrupted) throw Interrupted();
   });
+}
+
+io::RoverSetup LoadRoverSetup(const io::Log& log, const std::string& rover_file,
+                              const std::string& camera_file) {
+  const std::string rover = !rover_file.empty() ? rover_file : log.rover_file;
+  if (rover.empty()) throw UsageError(log.dir + " has no rover.yaml: give the rover with --rover");
+  io::RoverSetup setup = io::ReadRoverSetup(rover);
+  if (!camera_file.empty())
+    setup.camera = io::ReadCamera(camera_file);
+  else if (!log.camera_file.empty())
+    setup.camera = io::ReadCamera(log.camera_file);
+  return setup;
 }
 
 }  // namespace optikin::tools

@@ -12,6 +12,7 @@
 #include "optikin/estimate/joint_estimator.h"
 #include "optikin/io/log.h"
 #include "optikin/io/rover_io.h"
+#include "optikin/replay/metrics.h"
 
 namespace optikin::replay {
 
@@ -61,5 +62,11 @@ struct RunResult {
 // Throws for a method it does not know, and for output files it cannot write; a frame that
 // cannot be read or measured is counted, reported through `skipped` and written as failed.
 RunResult RunLog(const io::Log& log, const io::RoverSetup& setup, const RunOptions& options);
+
+// A metrics report's header for a run over `log` (frames, frames processed and skipped,
+// whether it was interrupted, the log's duration), compared with `reference` (a path inside the
+// log, for the record); its methods are to be filled in.
+Report NewReport(const io::Log& log, const RunResult& run, const std::string& reference,
+                 std::vector<JointInfo> joints);
 
 }  // namespace optikin::replay
