@@ -49,26 +49,6 @@ void RobustifyInPlace(double c, double* r, double* J, int cols) {
   r[1] *= g;
 }
 
-namespace {
-
-// Whitened tangent error of p_in_cam and its derivative with respect to p_in_cam (2x3).
-inline void SphereResidual(const SphereObservation& o, const Vec3d& p_in_cam, double* r,
-                           Mat23d* dr_dp) {
-  const double norm = p_in_cam.norm();
-  const Vec3d u = p_in_cam / norm;
-  const Vec2d e = o.basis.transpose() * u;
-  const Vec2d w = o.sqrt_info * e;
-  r[0] = w[0];
-  r[1] = w[1];
-  if (dr_dp) {
-    // L B^T (I - u u^T) / |p| = (A - (A u) u^T) / |p| with A = L B^T.
-    const Mat23d A = o.sqrt_info * o.basis.transpose();
-    *dr_dp = (A - w * u.transpose()) / norm;
-  }
-}
-
-}  // namespace
-
 LinkBearingsCost::LinkBearingsCost(std::shared_ptr<KinematicsCache> kin,
                                    const Rigid3d& cam_from_mount, int link,
                                    std::vector<PointObservation> points)
@@ -113,6 +93,82 @@ bool LinkBearingsCost::Evaluate(double const* const* parameters, double* residua
     for (int c = 0; c < k; ++c) {
       Ji[cols[std::size_t(c)]] = Jr(0, c);
       Ji[n + cols[std::size_t(c)]] = Jr(1, c);
+    }
+  }
+  return true;
+}
+
+FrameCalibrationCost::FrameCalibrationCost(const kinematics::RoverModel& model,
+                                           const Rigid3d& cam_from_mount_nominal,
+                                           std::vector<LinkPoint> points)
+    : kin_(model),
+      cam_from_mount_nominal_(cam_from_mount_nominal),
+      points_(std::move(points)),
+      at_(std::size_t(model.num_states()), 0.0) {
+  set_num_residuals(int(2 * points_.size()));
+  mutable_parameter_block_sizes()->push_back(model.num_states());
+  mutable_parameter_block_sizes()->push_back(model.num_states());
+  mutable_parameter_block_sizes()->push_back(3);
+  mutable_parameter_block_sizes()->push_back(3);
+}
+
+bool FrameCalibrationCost::Evaluate(double const* const* parameters, double* residuals,
+                                    double** jacobians) const {
+  const int n = kin_.num_states();
+  for (int s = 0; s < n; ++s) at_[std::size_t(s)] = parameters[0][s] + parameters[1][s];
+  if (!kin_.Matches(at_.data())) kin_.Update(at_.data());
+  const Vec3d w(parameters[2][0], parameters[2][1], parameters[2][2]);
+  const Vec3d tau(parameters[3][0], parameters[3][1], parameters[3][2]);
+  Rigid3d cam_from_mount;
+  cam_from_mount.R = kinematics::RotationFromAngleAxis(w) * cam_from_mount_nominal_.R;
+  cam_from_mount.t = cam_from_mount_nominal_.t + tau;
+  const bool want_J = jacobians && (jacobians[0] || jacobians[1] || jacobians[2] || jacobians[3]);
+  const Mat3d Jl = want_J ? kinematics::LeftJacobianSO3(w) : Mat3d::Identity();
+  using Mat3k = Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor, 3, kMaxStates>;
+  Mat3k Jc;
+  Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor, 2, kMaxStates + 6> Jr;
+  for (std::size_t i = 0; i < points_.size(); ++i) {
+    const LinkPoint& o = points_[i];
+    const Rigid3d& mount_from_link = kin_.mount_from_link(o.link);
+    const Vec3d p_in_mount = mount_from_link * o.p_in_link;
+    const Vec3d Rp = cam_from_mount.R * p_in_mount;
+    const Vec3d p_in_cam = Rp + cam_from_mount.t;
+    if (!(p_in_cam.squaredNorm() > 0)) return false;
+    double* r = residuals + 2 * i;
+    if (!want_J) {
+      SphereResidual(o, p_in_cam, r, nullptr);
+      RobustifyInPlace(o.robust_scale, r, nullptr, 0);
+      continue;
+    }
+    Mat23d dr_dp;
+    SphereResidual(o, p_in_cam, r, &dr_dp);
+    const std::vector<int>& cols = kin_.link_states(o.link);
+    const int k = int(cols.size());
+    Jc.resize(3, k);
+    Jr.resize(2, k + 6);
+    kin_.PointJacobianCompact(o.link, p_in_mount, Jc.data());
+    Jr.leftCols(k).noalias() = (dr_dp * cam_from_mount.R) * Jc;
+    Mat3d skew;
+    skew << 0, -Rp[2], Rp[1], Rp[2], 0, -Rp[0], -Rp[1], Rp[0], 0;
+    Jr.middleCols(k, 3).noalias() = -(dr_dp * skew) * Jl;
+    Jr.rightCols(3) = dr_dp;
+    RobustifyInPlace(o.robust_scale, r, Jr.data(), k + 6);
+    for (int b = 0; b < 2; ++b) {
+      if (!jacobians[b]) continue;
+      double* Ji = jacobians[b] + 2 * i * std::size_t(n);
+      std::fill(Ji, Ji + 2 * n, 0.0);
+      for (int c = 0; c < k; ++c) {
+        Ji[cols[std::size_t(c)]] = Jr(0, c);
+        Ji[n + cols[std::size_t(c)]] = Jr(1, c);
+      }
+    }
+    for (int b = 2; b < 4; ++b) {
+      if (!jacobians[b]) continue;
+      double* Ji = jacobians[b] + 6 * i;
+      for (int c = 0; c < 3; ++c) {
+        Ji[c] = Jr(0, k + 3 * (b - 2) + c);
+        Ji[3 + c] = Jr(1, k + 3 * (b - 2) + c);
+      }
     }
   }
   return true;

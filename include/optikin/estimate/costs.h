@@ -40,6 +40,24 @@ struct SphereObservation {
 bool MakeSphereObservation(const camera::BearingMeasurement& obs, double robust_scale,
                            SphereObservation* out);
 
+// The whitened tangent error of a point p_in_cam seen as `o`: r = L B^T p / |p| (2 values), and
+// its derivative with respect to p_in_cam (null skips it). The one definition of the bearing
+// residual, shared by the per-frame estimator and the calibration solver.
+inline void SphereResidual(const SphereObservation& o, const Vec3d& p_in_cam, double* r,
+                           Mat23d* dr_dp) {
+  const double norm = p_in_cam.norm();
+  const Vec3d u = p_in_cam / norm;
+  const Vec2d e = o.basis.transpose() * u;
+  const Vec2d w = o.sqrt_info * e;
+  r[0] = w[0];
+  r[1] = w[1];
+  if (dr_dp) {
+    // L B^T (I - u u^T) / |p| = (A - (A u) u^T) / |p| with A = L B^T.
+    const Mat23d A = o.sqrt_info * o.basis.transpose();
+    *dr_dp = (A - w * u.transpose()) / norm;
+  }
+}
+
 // Cauchy loss on one measurement's whitened residual, written into the residual itself:
 // r' = r sqrt(rho(|r|^2) / |r|^2) with rho(s) = c^2 log(1 + s / c^2), so that |r'|^2 = rho, and
 // its Jacobian J' = (g I + 2 g' r r^T) J. `J` is 2 x cols, row-major; null skips it.
@@ -64,6 +82,33 @@ class LinkBearingsCost : public ceres::CostFunction {
   kinematics::Rigid3d cam_from_mount_;
   int link_;
   std::vector<PointObservation> points_;
+};
+
+// One frame of a calibration (docs/calibration.md): every point seen on the rover's links in the
+// frame, with the camera pose and the joint zero offsets as unknowns beside the frame's state.
+// The points are those of LinkBearingsCost, with the same residual; the kinematics are
+// evaluated at state + offsets (a zero offset adds to its joint's value, as the model's own
+// zero_offset does, so its columns are the state's), and the camera is
+//   cam_from_mount = (Exp(w) R0, t0 + tau)
+// around the nominal (R0, t0). Parameter blocks: {state (N), offsets (N), w (3), tau (3)}.
+// Residuals: 2 per point. Each cost owns its kinematics, so blocks evaluate on any thread.
+struct LinkPoint : PointObservation {
+  int link = -1;
+};
+class FrameCalibrationCost : public ceres::CostFunction {
+ public:
+  FrameCalibrationCost(const kinematics::RoverModel& model,
+                       const kinematics::Rigid3d& cam_from_mount_nominal,
+                       std::vector<LinkPoint> points);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+  const std::vector<LinkPoint>& points() const { return points_; }
+
+ private:
+  mutable KinematicsJacobian kin_;
+  kinematics::Rigid3d cam_from_mount_nominal_;
+  std::vector<LinkPoint> points_;
+  mutable std::vector<double> at_;  // state + offsets
 };
 
 // A tread point tracked from the previous frame: its previous bearing, which meets the wheel's

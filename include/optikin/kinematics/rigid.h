@@ -82,6 +82,24 @@ Mat3<T> RotationFromAngleAxis(const Vec3<T>& w) {
   return R;
 }
 
+// The left Jacobian of SO(3) at w: Exp(w + e) = Exp(J_l(w) e) Exp(w) to first order in e, so
+// d (Exp(w) v) / dw = -[Exp(w) v]x J_l(w). Series near w = 0.
+inline Mat3d LeftJacobianSO3(const Vec3d& w) {
+  const double theta2 = w.squaredNorm();
+  Mat3d K;
+  K << 0, -w[2], w[1], w[2], 0, -w[0], -w[1], w[0], 0;
+  double a, b;  // J = I + a K + b K^2
+  if (theta2 < 1e-8) {
+    a = 0.5 - theta2 / 24;
+    b = 1.0 / 6 - theta2 / 120;
+  } else {
+    const double theta = std::sqrt(theta2);
+    a = (1 - std::cos(theta)) / theta2;
+    b = (theta - std::sin(theta)) / (theta2 * theta);
+  }
+  return Mat3d::Identity() + a * K + b * K * K;
+}
+
 // Angle-axis vector of a rotation matrix (inverse of RotationFromAngleAxis), for double.
 Vec3d AngleAxisFromRotation(const Mat3d& R);
 
