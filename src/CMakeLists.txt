@@ -53,8 +53,14 @@ target_link_libraries(optikin_replay PUBLIC optikin_io optikin_measure optikin_e
                                      PRIVATE nlohmann_json::nlohmann_json)
 optikin_target_defaults(optikin_replay)
 
+# calibrate: the batch calibration solver (camera-to-mount pose, joint zero offsets). No OpenCV.
+add_library(optikin_calibrate STATIC calibrate/calibrator.cc)
+target_link_libraries(optikin_calibrate PUBLIC optikin_estimate optikin_io optikin_measure
+                                        Ceres::ceres Threads::Threads)
+optikin_target_defaults(optikin_calibrate)
+
 add_library(optikin INTERFACE)
 target_link_libraries(optikin INTERFACE optikin_core optikin_camera optikin_kinematics optikin_io
                                           optikin_sim optikin_measure optikin_estimate
-                                          optikin_replay)
+                                          optikin_replay optikin_calibrate)
 add_library(optikin::optikin ALIAS optikin)

@@ -45,3 +45,5 @@ optikin_add_test(optikin_estimate_test estimate/estimate_test.cc)
 
 optikin_add_test(optikin_replay_test replay/metrics_test.cc replay/runner_test.cc
   LIBS nlohmann_json::nlohmann_json)
+
+optikin_add_test(optikin_calibrate_test calibrate/calibrator_test.cc)

@@ -5,7 +5,7 @@ include(CMakePackageConfigHelpers)
 
 set(OPTIKIN_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/optikin)
 
-install(TARGETS optikin_core optikin_camera optikin_kinematics optikin_io optikin_sim optikin_measure optikin_estimate optikin_replay optikin
+install(TARGETS optikin_core optikin_camera optikin_kinematics optikin_io optikin_sim optikin_measure optikin_estimate optikin_replay optikin_calibrate optikin
         EXPORT optikinTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
