@@ -79,7 +79,7 @@ RunResult RunLog(const io::Log& log, const io::RoverSetup& setup, const RunOptio
   if (!o.measurements_file.empty())
     reader = std::make_unique<io::MeasurementsReader>(o.measurements_file);
   else
-    measurer = std::make_unique<measure::Measurer>(rover, setup.camera);
+    measurer = std::make_unique<measure::Measurer>(rover, setup.camera, o.measure);
   std::unique_ptr<io::MeasurementsWriter> measurements_out;
   if (!o.measurements_out.empty() && measurer)
     measurements_out = std::make_unique<io::MeasurementsWriter>(o.measurements_out);

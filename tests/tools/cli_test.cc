@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <csignal>
@@ -15,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include "optikin/io/log.h"
+#include "optikin/io/rover_io.h"
 #include "optikin/io/states_io.h"
 
 namespace {
@@ -337,6 +340,86 @@ TEST(Cli, DemoRendersTheSampleOnceAndReplaysIt) {
   EXPECT_NE(r.out.find("cached"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("rendering"), std::string::npos) << r.out;
   std::filesystem::remove_all(out);
+}
+
+// Mean of (states - truth) for one joint over the frames with an estimate.
+double MeanError(const io::StatesTable& states, const io::JointTable& truth,
+                 const std::string& joint) {
+  const auto js = std::find(states.joints.begin(), states.joints.end(), joint);
+  const auto jt = std::find(truth.joints.begin(), truth.joints.end(), joint);
+  double sum = 0;
+  int n = 0;
+  for (std::size_t r = 0; r < states.timestamps_ns.size(); ++r) {
+    const double v = states.values[r][std::size_t(js - states.joints.begin())];
+    for (std::size_t k = 0; k < truth.timestamps_ns.size(); ++k)
+      if (truth.timestamps_ns[k] == states.timestamps_ns[r] && std::isfinite(v)) {
+        sum += v - truth.rows[k][std::size_t(jt - truth.joints.begin())];
+        ++n;
+      }
+  }
+  return n ? sum / n : NAN;
+}
+
+TEST(Cli, CalibrateWritesARoverFileThatRemovesTheOffsets) {
+  // A whole steering sweep of the calibration drive at 1.5 frames/s, rendered with the
+  // preset's perturbed truth (1 deg camera, 5 mm, 2 deg steering and 1 deg roll offsets).
+  const RenderedLog rendered("calibrate", "--preset calibration --duration 40 --fps 1.5");
+  ASSERT_EQ(rendered.synth.code, 0) << rendered.synth.out;
+  const std::string log = rendered.log.string(), out = rendered.out.string();
+  const std::string file = out + "/calibrated/rover.yaml";
+  Result r = RunOptikin("calibrate " + log + " --out " + file);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("Against the truth"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("held: seen only together with camera.translation_z"), std::string::npos)
+      << r.out;
+  // The report.
+  std::ifstream jf(file + ".report.json");
+  ASSERT_TRUE(jf.good());
+  const nlohmann::json j = nlohmann::json::parse(jf);
+  EXPECT_EQ(j["frames_used"].get<int>(), 60);
+  EXPECT_LT(j["residual_rms_whitened"]["after"].get<double>(),
+            0.2 * j["residual_rms_whitened"]["before"].get<double>());
+  ASSERT_EQ(j["parameters"].size(), 12u);
+  for (const auto& p : j["parameters"]) {
+    SCOPED_TRACE(p["name"].get<std::string>());
+    for (const char* key : {"before", "after", "sigma", "prior_sigma", "estimated", "truth"})
+      EXPECT_TRUE(p.contains(key)) << key;
+    if (!p["estimated"].get<bool>()) continue;
+    EXPECT_GT(p["sigma"].get<double>(), 0);
+    EXPECT_LT(std::abs(p["error"].get<double>()), 5 * p["sigma"].get<double>());
+  }
+  EXPECT_EQ(j["held"].size(), 1u);
+  EXPECT_TRUE(std::filesystem::exists(file + ".report.txt"));
+  // The written file loads as is (its camera path resolves from its own folder) ...
+  const optikin::io::RoverSetup calibrated = io::ReadRoverSetup(file);
+  EXPECT_EQ(calibrated.rover.state_names.size(), 10u);
+  // ... and gives the calibrated estimates: the steering offset is gone.
+  r = RunOptikin("estimate " + log + " --out " + out + "/nominal --method joint");
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = RunOptikin("estimate " + log + " --rover " + file + " --out " + out +
+                 "/calibrated_est --method joint");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const io::JointTable truth = io::ReadJointTable(log + "/truth/data.csv");
+  const double before =
+      MeanError(io::ReadStates(out + "/nominal/states.csv"), truth, "front_steer");
+  const double after =
+      MeanError(io::ReadStates(out + "/calibrated_est/states.csv"), truth, "front_steer");
+  EXPECT_GT(std::abs(before), 0.02) << before;  // ~2 deg
+  EXPECT_LT(std::abs(after), 0.002) << after;   // < 0.1 deg
+}
+
+TEST(Cli, CalibrateRefusesALogTooShortToCalibrate) {
+  const RenderedLog rendered("calibrate_short", "--preset calibration --duration 1 --fps 5");
+  ASSERT_EQ(rendered.synth.code, 0) << rendered.synth.out;
+  const Result r = RunOptikin("calibrate " + rendered.log.string() + " --out " +
+                              rendered.out.string() + "/r.yaml");
+  EXPECT_EQ(r.code, 3) << r.out;
+  EXPECT_NE(r.out.find(rendered.log.string()), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("at least 20 frames"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(rendered.out.string() + "/r.yaml"));
+  const Result bad = RunOptikin("calibrate " + rendered.log.string() + " --out " +
+                                rendered.out.string() + "/r.yaml --hold camera.roll");
+  EXPECT_EQ(bad.code, 2) << bad.out;
 }
 
 }  // namespace

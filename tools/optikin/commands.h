@@ -18,6 +18,7 @@ void RegisterSynthCommand(CLI::App& app);
 void RegisterMeasureCommand(CLI::App& app);
 void RegisterEstimateCommand(CLI::App& app);
 void RegisterReplayCommand(CLI::App& app);
+void RegisterCalibrateCommand(CLI::App& app);
 
 // The rover (and its camera) a command works with on `log`: `rover_file` or else the log's
 // rover.yaml (a usage error when neither is there), its camera replaced by `camera_file` or else

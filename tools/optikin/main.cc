@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   optikin::tools::RegisterMeasureCommand(app);
   optikin::tools::RegisterEstimateCommand(app);
   optikin::tools::RegisterReplayCommand(app);
+  optikin::tools::RegisterCalibrateCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -12,6 +12,7 @@
 #include "optikin/estimate/joint_estimator.h"
 #include "optikin/io/log.h"
 #include "optikin/io/rover_io.h"
+#include "optikin/measure/measurer.h"
 #include "optikin/replay/metrics.h"
 
 namespace optikin::replay {
@@ -25,6 +26,7 @@ struct MethodOutput {
 struct RunOptions {
   std::vector<MethodOutput> methods;
   estimate::JointOptions joint;
+  measure::MeasureOptions measure;
   std::string measurements_file;  // read these instead of measuring the images (empty: measure)
   std::string measurements_out;   // also write what was measured here (empty: no)
   // Decode the next two frames' images on other threads while this one is measured and
