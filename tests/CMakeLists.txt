@@ -41,9 +41,9 @@ optikin_add_test(optikin_sim_test sim/renderer_test.cc sim/trajectory_test.cc si
 
 optikin_add_test(optikin_measure_test measure/measure_test.cc)
 
-optikin_add_test(optikin_estimate_test estimate/estimate_test.cc)
+# The calibration solver's tests share the estimator's binary (and its unity translation unit):
+# one gtest executable fewer to compile and link in each of CI's two builds.
+optikin_add_test(optikin_estimate_test estimate/estimate_test.cc calibrate/calibrator_test.cc)
 
 optikin_add_test(optikin_replay_test replay/metrics_test.cc replay/runner_test.cc
   LIBS nlohmann_json::nlohmann_json)
-
-optikin_add_test(optikin_calibrate_test calibrate/calibrator_test.cc)

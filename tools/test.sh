@@ -15,4 +15,12 @@ else
   bash "$root/tools/build.sh" --dir "$dir"
 fi
 cd "$dir"
-ctest --output-on-failure -j"$(nproc)"
+if [ "${1:-}" = "--sanitize" ]; then
+  # End-to-end commands on rendered logs, checked for their figures in the Release run; under
+  # the sanitizers they cost a third of the suite's time, and the library code they drive has
+  # its own tests here (docs/development.md).
+  ctest --output-on-failure -j"$(nproc)" \
+    -E '^Cli\.(CalibrateWritesARoverFileThatRemovesTheOffsets|ReplayComparesBothMethodsWithTheReference|DemoRendersTheSampleOnceAndReplaysIt|EstimateWritesOneRowPerFrameForBothMethods|MeasureWritesOneLinePerFrameAndSkipsACorruptFrame)$'
+else
+  ctest --output-on-failure -j"$(nproc)"
+fi

@@ -1,6 +1,9 @@
 #include "optikin/calibrate/calibrator.h"
 
-#include <ceres/ceres.h>
+#include <ceres/manifold.h>
+#include <ceres/ordered_groups.h>
+#include <ceres/problem.h>
+#include <ceres/solver.h>
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -59,6 +62,7 @@ class Solver {
       : model_(nominal), input_(frames), opt_(o), n_(nominal.num_states()) {}
 
   CalibrationResult Run();
+  void ParseOptions();  // throws UsageError for unknown names
 
  private:
   void Setup();
@@ -112,8 +116,7 @@ class Solver {
   bool use_priors_ = true;
 };
 
-void Solver::Setup() {
-  const std::string src = opt_.source.empty() ? std::string("<log>") : opt_.source;
+void Solver::ParseOptions() {
   wheel_.assign(std::size_t(n_), false);
   angle_.assign(std::size_t(n_), true);
   for (std::size_t j = 0; j < model_.joints.size(); ++j) {
@@ -151,6 +154,11 @@ void Solver::Setup() {
     held_[std::size_t(found)] = "held on request";
   }
   dz_ = Eigen::VectorXd::Zero(n_);
+}
+
+void Solver::Setup() {
+  const std::string src = opt_.source.empty() ? std::string("<log>") : opt_.source;
+  ParseOptions();
 
   // The points each frame sees on links that no wheel moves: tag corners and colour markers.
   // (Correction markers and flow measure the wheels, whose zero is not calibrated here.)
@@ -621,6 +629,12 @@ CalibrationResult Calibrate(const kinematics::RoverModel& nominal,
                             const CalibrationOptions& options) {
   Solver solver(nominal, frames, options);
   return solver.Run();
+}
+
+void CheckOptions(const kinematics::RoverModel& nominal, const CalibrationOptions& options) {
+  const std::vector<CalibrationFrame> none;
+  Solver solver(nominal, none, options);
+  solver.ParseOptions();
 }
 
 void ReferenceAtFrames(const io::JointTable& table, const std::vector<std::string>& joints,

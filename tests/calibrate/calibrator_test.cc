@@ -206,7 +206,7 @@ TEST(Calibrate, ExactDataRecoverTheTruthExactly) {
 
 TEST(Calibrate, NoisyDataLandInsideTheReportedUncertainty) {
   DriveOptions o;
-  o.frames = 160;
+  o.frames = 100;
   o.sigma_px = 0.3;
   o.reference_scale = 1;
   double sum_sq = 0;

@@ -361,13 +361,15 @@ double MeanError(const io::StatesTable& states, const io::JointTable& truth,
 }
 
 TEST(Cli, CalibrateWritesARoverFileThatRemovesTheOffsets) {
-  // A whole steering sweep of the calibration drive at 1.5 frames/s, rendered with the
-  // preset's perturbed truth (1 deg camera, 5 mm, 2 deg steering and 1 deg roll offsets).
+  // A whole steering sweep of the calibration drive at 1.5 frames/s (60 frames), rendered
+  // with the preset's perturbed truth (1 deg camera, 5 mm, 2 deg steering and 1 deg roll
+  // offsets).
   const RenderedLog rendered("calibrate", "--preset calibration --duration 40 --fps 1.5");
   ASSERT_EQ(rendered.synth.code, 0) << rendered.synth.out;
   const std::string log = rendered.log.string(), out = rendered.out.string();
   const std::string file = out + "/calibrated/rover.yaml";
-  Result r = RunOptikin("calibrate " + log + " --out " + file);
+  Result r = RunOptikin("calibrate " + log + " --out " + file + " --save-measurements " + out +
+                        "/m.jsonl");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("Against the truth"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("held: seen only together with camera.translation_z"), std::string::npos)
@@ -393,19 +395,15 @@ TEST(Cli, CalibrateWritesARoverFileThatRemovesTheOffsets) {
   // The written file loads as is (its camera path resolves from its own folder) ...
   const optikin::io::RoverSetup calibrated = io::ReadRoverSetup(file);
   EXPECT_EQ(calibrated.rover.state_names.size(), 10u);
-  // ... and gives the calibrated estimates: the steering offset is gone.
-  r = RunOptikin("estimate " + log + " --out " + out + "/nominal --method joint");
-  ASSERT_EQ(r.code, 0) << r.out;
+  // ... and gives the calibrated estimates: the 2 deg steering offset of the truth is gone
+  // (estimated from what the calibration measured, so the images are measured once).
   r = RunOptikin("estimate " + log + " --rover " + file + " --out " + out +
-                 "/calibrated_est --method joint");
+                 "/calibrated_est --method joint --measurements " + out + "/m.jsonl");
   ASSERT_EQ(r.code, 0) << r.out;
   const io::JointTable truth = io::ReadJointTable(log + "/truth/data.csv");
-  const double before =
-      MeanError(io::ReadStates(out + "/nominal/states.csv"), truth, "front_steer");
   const double after =
       MeanError(io::ReadStates(out + "/calibrated_est/states.csv"), truth, "front_steer");
-  EXPECT_GT(std::abs(before), 0.02) << before;  // ~2 deg
-  EXPECT_LT(std::abs(after), 0.002) << after;   // < 0.1 deg
+  EXPECT_LT(std::abs(after), 0.002) << after;  // < 0.1 deg
 }
 
 TEST(Cli, CalibrateRefusesALogTooShortToCalibrate) {

@@ -212,6 +212,16 @@ void RunCalibrate(const CalibrateArgs& a) {
   if (!fs::is_directory(out_dir))
     throw IoError("--out " + a.out + ": cannot create the folder " + out_dir.string());
 
+  calibrate::CalibrationOptions co;
+  co.source = a.log;
+  co.camera = !a.no_camera;
+  if (a.no_offsets)
+    co.offsets = std::vector<std::string>{};
+  else if (a.offsets_given)
+    co.offsets = a.offsets;
+  co.hold = a.hold;
+  calibrate::CheckOptions(rover, co);
+
   // The frames used: at most --frames, spread evenly over the log.
   const std::size_t total = log.frames.size();
   const std::size_t step =
@@ -274,14 +284,6 @@ void RunCalibrate(const CalibrateArgs& a) {
             .c_str(),
         RadToDeg(kDefaultAngleSigma), kDefaultLengthSigma * 1e3);
 
-  calibrate::CalibrationOptions co;
-  co.source = a.log;
-  co.camera = !a.no_camera;
-  if (a.no_offsets)
-    co.offsets = std::vector<std::string>{};
-  else if (a.offsets_given)
-    co.offsets = a.offsets;
-  co.hold = a.hold;
   const calibrate::CalibrationResult res = calibrate::Calibrate(rover, frames, co);
 
   // The calibrated rover file, naming the camera it was calibrated with.

@@ -111,6 +111,10 @@ CalibrationResult Calibrate(const kinematics::RoverModel& nominal,
                             const std::vector<CalibrationFrame>& frames,
                             const CalibrationOptions& options = {});
 
+// Throws UsageError for an offset joint or a held parameter the rover does not have (what
+// Calibrate would throw), so a command can say so before measuring anything.
+void CheckOptions(const kinematics::RoverModel& nominal, const CalibrationOptions& options);
+
 // The reference at the frame times t (increasing), for the calibration's priors: per joint in
 // `joints`, a straight line fitted to the readings within +-half_window_ns of t, evaluated at t,
 // with its standard deviation from `sensor_sigma` (that joint's; <= 0: no prior). With fewer
