@@ -392,7 +392,12 @@ TEST(Cli, CalibrateWritesARoverFileThatRemovesTheOffsets) {
   }
   EXPECT_EQ(j["held"].size(), 1u);
   EXPECT_TRUE(std::filesystem::exists(file + ".report.txt"));
-  // The written file loads as is (its camera path resolves from its own folder) ...
+  // The written file says where it came from, loads as is (its camera path resolves from its
+  // own folder) ...
+  std::ifstream rf(file);
+  std::string first;
+  std::getline(rf, first);
+  EXPECT_EQ(first.rfind("# Calibrated by `optikin calibrate` from " + log, 0), 0u) << first;
   const optikin::io::RoverSetup calibrated = io::ReadRoverSetup(file);
   EXPECT_EQ(calibrated.rover.state_names.size(), 10u);
   // ... and gives the calibrated estimates: the 2 deg steering offset of the truth is gone

@@ -292,7 +292,20 @@ void RunCalibrate(const CalibrateArgs& a) {
                         : (!log.camera_file.empty() ? log.camera_file : rover.camera_file);
   const std::string camera_rel =
       fs::relative(fs::absolute(camera_used), out_dir).lexically_normal().string();
-  io::WriteRover(res.rover, a.out, camera_rel);
+  {
+    // The rover file, saying where it came from; written whole or not at all.
+    std::string text = "# Calibrated by `optikin calibrate` from " + a.log + " (" +
+                       std::to_string(res.frames_used) +
+                       " frames); report: " + fs::path(a.out).filename().string() +
+                       ".report.txt\n" + io::WriteRoverToString(res.rover, camera_rel);
+    const std::string tmp = a.out + ".partial";
+    std::ofstream f(tmp);
+    f << text;
+    f.close();
+    if (!f) throw IoError("cannot write " + tmp);
+    fs::rename(tmp, a.out, ec);
+    if (ec) throw IoError("cannot write " + a.out + ": " + ec.message());
+  }
 
   // The report.
   std::string text = calibrate::FormatReport(res);
