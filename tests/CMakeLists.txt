@@ -16,14 +16,22 @@ function(optikin_add_test name)
   gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_BINARY_DIR} DISCOVERY_MODE PRE_TEST)
 endfunction()
 
+# Longest translation units first, the longest split in two (measured under the sanitizers:
+# camera 77 s, estimate 45 s, cli 28 s, ...): make starts them first and the two cores finish
+# together. The calibration solver's tests share the estimator's binary (one link fewer).
 optikin_add_test(optikin_camera_test
   camera/camera_models_test.cc
   camera/camera_test.cc
   camera/sphere_test.cc)
+set_source_files_properties(camera/camera_models_test.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
-optikin_add_test(optikin_camera_opencv_test
-  camera/kannala_brandt_opencv_test.cc
-  LIBS ${OpenCV_LIBS})
+optikin_add_test(optikin_estimate_test estimate/estimate_test.cc calibrate/calibrator_test.cc)
+set_source_files_properties(calibrate/calibrator_test.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+
+optikin_add_test(optikin_cli_test tools/cli_test.cc LIBS nlohmann_json::nlohmann_json)
+add_dependencies(optikin_cli_test optikin_cli)
+
+optikin_add_test(optikin_measure_test measure/measure_test.cc)
 
 optikin_add_test(optikin_io_test
   io/camera_io_test.cc
@@ -31,19 +39,14 @@ optikin_add_test(optikin_io_test
   io/log_test.cc
   LIBS ${OpenCV_LIBS})
 
-optikin_add_test(optikin_cli_test tools/cli_test.cc LIBS nlohmann_json::nlohmann_json)
-add_dependencies(optikin_cli_test optikin_cli)
-
 optikin_add_test(optikin_kinematics_test kinematics/rover_model_test.cc)
+
+optikin_add_test(optikin_replay_test replay/metrics_test.cc replay/runner_test.cc
+  LIBS nlohmann_json::nlohmann_json)
 
 optikin_add_test(optikin_sim_test sim/renderer_test.cc sim/trajectory_test.cc sim/synth_test.cc
   LIBS apriltag::apriltag apriltag::apriltag-utils)
 
-optikin_add_test(optikin_measure_test measure/measure_test.cc)
-
-# The calibration solver's tests share the estimator's binary (and its unity translation unit):
-# one gtest executable fewer to compile and link in each of CI's two builds.
-optikin_add_test(optikin_estimate_test estimate/estimate_test.cc calibrate/calibrator_test.cc)
-
-optikin_add_test(optikin_replay_test replay/metrics_test.cc replay/runner_test.cc
-  LIBS nlohmann_json::nlohmann_json)
+optikin_add_test(optikin_camera_opencv_test
+  camera/kannala_brandt_opencv_test.cc
+  LIBS ${OpenCV_LIBS})

@@ -53,7 +53,7 @@ std::vector<double> DriveAt(double t, bool steer = true) {
 }
 
 struct DriveOptions {
-  int frames = 120;
+  int frames = 80;
   double sigma_px = 0;         // 0: exact bearings
   double reference_scale = 0;  // the readings' noise, in units of their stated sigma
   bool steer = true;

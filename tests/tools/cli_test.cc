@@ -412,7 +412,9 @@ TEST(Cli, CalibrateWritesARoverFileThatRemovesTheOffsets) {
 }
 
 TEST(Cli, CalibrateRefusesALogTooShortToCalibrate) {
-  const RenderedLog rendered("calibrate_short", "--preset calibration --duration 1 --fps 5");
+  // Five frames (rendered small: the command must refuse them whatever it sees in them).
+  const RenderedLog rendered("calibrate_short",
+                             "--preset calibration --duration 1 --fps 5 --width 320 --height 256");
   ASSERT_EQ(rendered.synth.code, 0) << rendered.synth.out;
   const Result r = RunOptikin("calibrate " + rendered.log.string() + " --out " +
                               rendered.out.string() + "/r.yaml");
