@@ -13,6 +13,11 @@ function(optikin_add_test name)
                                              OPTIKIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              OPTIKIN_BINARY="$<TARGET_FILE:optikin_cli>")
   optikin_target_defaults(${name})
+  if(OPTIKIN_SANITIZE)
+    # Under the sanitizers the tests' own code compiles at -O0 (a third less compile time); the
+    # library code they drive keeps the build's -O1.
+    target_compile_options(${name} PRIVATE -O0)
+  endif()
   gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_BINARY_DIR} DISCOVERY_MODE PRE_TEST)
 endfunction()
 

@@ -10,6 +10,9 @@ target_link_libraries(optikin_cli PRIVATE optikin::optikin CLI11::CLI11 nlohmann
 target_compile_definitions(optikin_cli PRIVATE OPTIKIN_VERSION="${PROJECT_VERSION}"
                                                OPTIKIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 optikin_target_defaults(optikin_cli)
+if(OPTIKIN_SANITIZE)
+  target_compile_options(optikin_cli PRIVATE -O0)  # the command's glue; the libraries keep -O1
+endif()
 
 if(OPTIKIN_BUILD_BENCHMARKS)
   add_subdirectory(bench)
