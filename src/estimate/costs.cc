@@ -49,6 +49,21 @@ void RobustifyInPlace(double c, double* r, double* J, int cols) {
   r[1] *= g;
 }
 
+namespace {
+
+// One point's two Jacobian rows, given over the compact columns `cols` (row-major, `stride`
+// columns, from column `first`), written into its full 2 x n rows with zeros elsewhere.
+void ScatterRows(const double* J, int stride, int first, const std::vector<int>& cols, int n,
+                 double* out) {
+  std::fill(out, out + 2 * n, 0.0);
+  for (std::size_t c = 0; c < cols.size(); ++c) {
+    out[cols[c]] = J[first + int(c)];
+    out[n + cols[c]] = J[stride + first + int(c)];
+  }
+}
+
+}  // namespace
+
 LinkBearingsCost::LinkBearingsCost(std::shared_ptr<KinematicsCache> kin,
                                    const Rigid3d& cam_from_mount, int link,
                                    std::vector<PointObservation> points)
@@ -88,12 +103,7 @@ bool LinkBearingsCost::Evaluate(double const* const* parameters, double* residua
     const Mat23d dr_dpm = dr_dp * cam_from_mount_.R;
     Jr.noalias() = dr_dpm * Jc;
     RobustifyInPlace(o.robust_scale, r, Jr.data(), k);
-    double* Ji = J + 2 * i * std::size_t(n);
-    std::fill(Ji, Ji + 2 * n, 0.0);
-    for (int c = 0; c < k; ++c) {
-      Ji[cols[std::size_t(c)]] = Jr(0, c);
-      Ji[n + cols[std::size_t(c)]] = Jr(1, c);
-    }
+    ScatterRows(Jr.data(), k, 0, cols, n, J + 2 * i * std::size_t(n));
   }
   return true;
 }
@@ -153,15 +163,9 @@ bool FrameCalibrationCost::Evaluate(double const* const* parameters, double* res
     Jr.middleCols(k, 3).noalias() = -(dr_dp * skew) * Jl;
     Jr.rightCols(3) = dr_dp;
     RobustifyInPlace(o.robust_scale, r, Jr.data(), k + 6);
-    for (int b = 0; b < 2; ++b) {
-      if (!jacobians[b]) continue;
-      double* Ji = jacobians[b] + 2 * i * std::size_t(n);
-      std::fill(Ji, Ji + 2 * n, 0.0);
-      for (int c = 0; c < k; ++c) {
-        Ji[cols[std::size_t(c)]] = Jr(0, c);
-        Ji[n + cols[std::size_t(c)]] = Jr(1, c);
-      }
-    }
+    for (int b = 0; b < 2; ++b)  // state and offsets: the same columns
+      if (jacobians[b])
+        ScatterRows(Jr.data(), k + 6, 0, cols, n, jacobians[b] + 2 * i * std::size_t(n));
     for (int b = 2; b < 4; ++b) {
       if (!jacobians[b]) continue;
       double* Ji = jacobians[b] + 6 * i;
@@ -248,15 +252,9 @@ bool WheelFlowCost::Evaluate(double const* const* parameters, double* residuals,
     const Mat23d dr_dm = dr_dpm * mount_from_link.R;
     Jr.rightCols(k).noalias() = dr_dm * dm;
     RobustifyInPlace(obs.robust_scale, r, Jr.data(), 2 * k);
-    for (int b = 0; b < 2; ++b) {
-      if (!jacobians[b]) continue;
-      double* Ji = jacobians[b] + 2 * i * std::size_t(n);
-      std::fill(Ji, Ji + 2 * n, 0.0);
-      for (int c = 0; c < k; ++c) {
-        Ji[cols[std::size_t(c)]] = Jr(0, b * k + c);
-        Ji[n + cols[std::size_t(c)]] = Jr(1, b * k + c);
-      }
-    }
+    for (int b = 0; b < 2; ++b)
+      if (jacobians[b])
+        ScatterRows(Jr.data(), 2 * k, b * k, cols, n, jacobians[b] + 2 * i * std::size_t(n));
   }
   return true;
 }
