@@ -186,12 +186,10 @@ std::vector<calibrate::CalibrationFrame> MeasureFrames(const CalibrateArgs& a, c
   for (unsigned k = 1; k < threads; ++k) pool.emplace_back(work);
   work();
   for (auto& th : pool) th.join();
-  int skipped = 0;
   for (std::size_t i = 0; i < total; ++i) {
     if (!failed[i].empty()) {
       std::fprintf(stderr, "skipped frame %lld: %s\n", (long long)sub.frames[i].timestamp_ns,
                    failed[i].c_str());
-      ++skipped;
       continue;
     }
     if (save) save->Append(measured[i]);
