@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <map>
 #include <opencv2/core/utility.hpp>
@@ -32,6 +33,16 @@ const char* TypeName(MeasurementType type) {
 }
 
 namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Milliseconds since *t0, and *t0 moved to now (for consecutive stages).
+double MsSince(Clock::time_point* t0) {
+  const Clock::time_point now = Clock::now();
+  const double ms = std::chrono::duration<double, std::milli>(now - *t0).count();
+  *t0 = now;
+  return ms;
+}
 
 // Tag corners in the tag frame, in libapriltag's order for an upright tag (bottom-left,
 // bottom-right, top-right, top-left of the printed tag; x right, y up, z towards the viewer).
@@ -144,7 +155,7 @@ struct Measurer::Impl {
     detector->refine_edges = 1;
     local = apriltag_detector_create();
     apriltag_detector_add_family(local, family);
-    local->quad_decimate = 1;
+    local->quad_decimate = float(std::max(1.0, opt.tag_view_decimate));
     local->nthreads = 1;
     local->refine_edges = 1;
   }
@@ -619,6 +630,7 @@ struct Measurer::Impl {
     cv::Mat lin;                   // CV_32F linear intensity of each cell
     cv::Mat img;                   // CV_8U, the lighting divided out (for the flow)
     cv::Mat seen;                  // CV_8U, 255 where the cell faces the camera inside the image
+    cv::Mat inner;                 // seen eroded by the flow's window (its whole window seen)
     std::vector<cv::Mat> pyramid;  // of img, with derivatives, for Lucas-Kanade
     double phi0 = 0;
     bool valid = false;
@@ -718,7 +730,14 @@ struct Measurer::Impl {
       const float* rx = mx.ptr<float>(i);
       const float* ry = my.ptr<float>(i);
       std::uint8_t* out = u.seen.ptr<std::uint8_t>(i);
-      for (int j = 0; j < cols; ++j) {
+      // The test is a quadratic in x, x^2 + 2 ap0 x + c < 0: only the cells between its roots
+      // (widened by a cell, the exact test below decides) can pass.
+      const double disc = ap0 * ap0 - (p0sq - toward * toward / 0.0225);
+      if (!(disc > 0)) continue;
+      const double mid_col = 0.5 * (cols - 1), root = std::sqrt(disc);
+      const int j0 = std::max(0, int(std::floor((-ap0 - root) / dx + mid_col)) - 1);
+      const int j1 = std::min(cols - 1, int(std::ceil((-ap0 + root) / dx + mid_col)) + 1);
+      for (int j = j0; j <= j1; ++j) {
         const double x = X(u, j, wi);
         if (toward * toward <= 0.0225 * (p0sq + 2 * x * ap0 + x * x)) continue;  // cos <= 0.15
         if (rx[j] >= -0.5f && ry[j] >= -0.5f && rx[j] < w_max && ry[j] < h_max) out[j] = 255;
@@ -747,16 +766,17 @@ struct Measurer::Impl {
   }
 
   // Per row: the `quantile` of its seen cells (their mean for a negative quantile), then over
-  // rows i +- half the mean (`mean`) or the median of those.
+  // rows i +- half the mean (`mean`) or the median of those (rows with no seen cell left out).
   std::vector<float> RowLevels(const Unrolled& u, double quantile, int half, bool mean) const {
     const int rows = u.lin.rows;
-    std::vector<float> q(std::size_t(rows), 0.0f), vals, window;
+    std::vector<float> q(std::size_t(rows), 0.0f), vals;
+    vals.reserve(std::size_t(u.lin.cols));
     for (int i = 0; i < rows; ++i) {
+      const float* l = u.lin.ptr<float>(i);
+      const std::uint8_t* seen = u.seen.ptr<std::uint8_t>(i);
       if (quantile < 0) {  // the row's mean
         double sum = 0;
         int n = 0;
-        const float* l = u.lin.ptr<float>(i);
-        const std::uint8_t* seen = u.seen.ptr<std::uint8_t>(i);
         for (int j = 0; j < u.lin.cols; ++j)
           if (seen[j]) sum += l[j], ++n;
         q[std::size_t(i)] = n > 0 ? float(sum / n) : 0.0f;
@@ -764,26 +784,40 @@ struct Measurer::Impl {
       }
       vals.clear();
       for (int j = 0; j < u.lin.cols; ++j)
-        if (u.seen.at<std::uint8_t>(i, j)) vals.push_back(u.lin.at<float>(i, j));
+        if (seen[j]) vals.push_back(l[j]);
       if (vals.empty()) continue;
       const std::size_t k = std::min(vals.size() - 1, std::size_t(quantile * double(vals.size())));
       std::nth_element(vals.begin(), vals.begin() + long(k), vals.end());
       q[std::size_t(i)] = vals[k];
     }
-    std::vector<float> out(std::size_t(rows), 0.0f);
-    for (int i = 0; i < rows; ++i) {
-      window.clear();
-      for (int k = std::max(0, i - half); k <= std::min(rows - 1, i + half); ++k)
-        if (q[std::size_t(k)] > 0) window.push_back(q[std::size_t(k)]);
-      if (window.empty()) continue;
+    // A sliding window over the rows: a running sum for the mean, a sorted copy for the median
+    // (one insertion and one removal per row instead of a selection over the whole window).
+    std::vector<float> out(std::size_t(rows), 0.0f), window;
+    window.reserve(std::size_t(2 * half + 2));
+    double sum = 0;
+    auto add = [&](int k, int sign) {
+      if (k < 0 || k >= rows) return;
+      const float v = q[std::size_t(k)];
+      if (!(v > 0)) return;
       if (mean) {
-        double sum = 0;
-        for (float v : window) sum += v;
-        out[std::size_t(i)] = float(sum / double(window.size()));
-      } else {
-        std::nth_element(window.begin(), window.begin() + long(window.size() / 2), window.end());
-        out[std::size_t(i)] = window[window.size() / 2];
+        sum += sign * double(v);
+        if (sign > 0)
+          window.push_back(v);
+        else
+          window.pop_back();  // only the count matters for the mean
+        return;
       }
+      if (sign > 0)
+        window.insert(std::upper_bound(window.begin(), window.end(), v), v);
+      else
+        window.erase(std::lower_bound(window.begin(), window.end(), v));
+    };
+    for (int k = 0; k < std::min(rows, half); ++k) add(k, +1);
+    for (int i = 0; i < rows; ++i) {
+      add(i + half, +1);
+      add(i - half - 1, -1);
+      if (window.empty()) continue;
+      out[std::size_t(i)] = mean ? float(sum / double(window.size())) : window[window.size() / 2];
     }
     return out;
   }
@@ -795,10 +829,14 @@ struct Measurer::Impl {
     std::vector<Unrolled> out(wheels.size());
     for (std::size_t wi = 0; wi < wheels.size(); ++wi) {
       out[wi] = Unroll(rgb, CamFromWheelZero(poses, wheels[wi]), wi);
-      if (opt.flow && out[wi].valid)  // built once, used against the previous and next frame
+      if (opt.flow && out[wi].valid) {  // built once, used against the previous and next frame
         cv::buildOpticalFlowPyramid(out[wi].img, out[wi].pyramid,
                                     cv::Size(opt.flow_window_px, opt.flow_window_px),
                                     opt.flow_levels);
+        const int hw = opt.flow_window_px / 2;
+        cv::erode(out[wi].seen, out[wi].inner,
+                  cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * hw + 1, 2 * hw + 1)));
+      }
     }
     return out;
   }
@@ -816,17 +854,28 @@ struct Measurer::Impl {
       // terminator, so the window stays short).
       const std::vector<float> base = RowLevels(u, 0.1, int(0.1 / dphi), false);
       cv::Mat bright(u.lin.size(), CV_8U, cv::Scalar(0));
-      for (int i = 0; i < u.lin.rows; ++i)
+      for (int i = 0; i < u.lin.rows; ++i) {
+        const float level = float(opt.correction_brightness) * base[std::size_t(i)];
+        if (!(level > 0)) continue;
+        const float* l = u.lin.ptr<float>(i);
+        const std::uint8_t* seen = u.seen.ptr<std::uint8_t>(i);
+        std::uint8_t* out = bright.ptr<std::uint8_t>(i);
         for (int j = 0; j < u.lin.cols; ++j)
-          if (u.seen.at<std::uint8_t>(i, j) && base[std::size_t(i)] > 0 &&
-              u.lin.at<float>(i, j) > float(opt.correction_brightness) * base[std::size_t(i)])
-            bright.at<std::uint8_t>(i, j) = 255;
-      // Close small gaps (a lighting terminator or a grouser edge across the marker).
-      cv::morphologyEx(bright, bright, cv::MORPH_CLOSE,
+          if (seen[j] && l[j] > level) out[j] = 255;
+      }
+      // Close small gaps (a lighting terminator or a grouser edge across the marker), then the
+      // connected parts: both only around the bright cells (a closing stays inside their bounding
+      // box; the 5 x 5 element reads 2 cells beyond it).
+      const cv::Rect box = cv::boundingRect(bright);
+      if (box.area() <= 0) continue;
+      const cv::Rect roi = cv::Rect(box.x - 3, box.y - 3, box.width + 6, box.height + 6) &
+                           cv::Rect(0, 0, bright.cols, bright.rows);
+      cv::Mat near = bright(roi);
+      cv::morphologyEx(near, near, cv::MORPH_CLOSE,
                        cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
-      bright &= u.seen;
+      near &= u.seen(roi);
       cv::Mat labels, stats, cents;
-      const int nlab = cv::connectedComponentsWithStats(bright, labels, stats, cents, 8);
+      const int nlab = cv::connectedComponentsWithStats(near, labels, stats, cents, 8);
       const kinematics::CorrectionMarker& cm = w.markers.front();
       // The marker's size on the grid is known: a component of another size is not all of it
       // (cut by the arc's edge or by something in front) or not it.
@@ -839,7 +888,7 @@ struct Measurer::Impl {
         if (best < 0 || area > stats.at<int>(best, cv::CC_STAT_AREA)) best = k;
       }
       if (best < 0) continue;
-      const double row = cents.at<double>(best, 1), col = cents.at<double>(best, 0);
+      const double row = roi.y + cents.at<double>(best, 1), col = roi.x + cents.at<double>(best, 0);
       const double phi = Phi(u, row, wi), x = X(u, col, wi);
       if (Facing(T, w, phi, x) < kCorrectionMarkerMinCos) continue;
       Measurement m;
@@ -936,21 +985,14 @@ struct Measurer::Impl {
       last_tracks[wi] = 0;
       // Features only where the window is seen now and, moved by the predicted rotation, will
       // still be seen in this frame.
-      cv::Mat mask, cur_inner;
+      cv::Mat mask(prev.inner.size(), CV_8U, cv::Scalar(0));
       const int hw = opt.flow_window_px / 2;
-      const cv::Mat box =
-          cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * hw + 1, 2 * hw + 1));
-      cv::erode(prev.seen, mask, box);
-      cv::erode(cur.seen, cur_inner, box);
       const int shift = int(std::lround(row_shift));
-      for (int i = 0; i < mask.rows; ++i) {
-        const int j = i + shift;
-        if (j < 0 || j >= cur_inner.rows) {
-          mask.row(i).setTo(0);
-        } else {
-          cv::Mat row = mask.row(i);
-          row &= cur_inner.row(j);
-        }
+      for (int i = std::max(0, -shift); i < std::min(mask.rows, cur.inner.rows - shift); ++i) {
+        const std::uint8_t *a0 = prev.inner.ptr<std::uint8_t>(i),
+                           *b0 = cur.inner.ptr<std::uint8_t>(i + shift);
+        std::uint8_t* out = mask.ptr<std::uint8_t>(i);
+        for (int j = 0; j < mask.cols; ++j) out[j] = a0[j] & b0[j];
       }
       // Corners only inside the mask's bounding box (cornerMinEigenVal runs over all it is given).
       const cv::Rect area = cv::boundingRect(mask);
@@ -1041,27 +1083,39 @@ struct Measurer::Impl {
                            std::to_string(cam.height()) + " px, got " +
                            std::to_string(rgb_in.width) + "x" + std::to_string(rgb_in.height) +
                            (rgb_in.rgb.empty() ? " (no pixel data)" : ""));
+    Clock::time_point t_start = Clock::now();
     FrameMeasurements fm;
     fm.timestamp_ns = t;
     const cv::Mat rgb(rgb_in.height, rgb_in.width, CV_8UC3,
                       const_cast<std::uint8_t*>(rgb_in.rgb.data()));
     std::vector<Rigid3d> poses;
     if (predicted) kinematics::ForwardKinematics(rover, predicted, &poses);
+    MeasureTimes& times = fm.times;
+    auto t0 = Clock::now();
     if (opt.tags) {
       if (!predicted || full_frame) {
         DetectFullFrame(rgb, &fm);
       } else {
         TrackTags(rgb, poses, &fm);
       }
+      times.tags_ms = MsSince(&t0);
     }
     if (predicted) {
-      if (opt.colour) ColourMarkers(rgb, poses, &fm);
+      if (opt.colour) {
+        ColourMarkers(rgb, poses, &fm);
+        times.colour_ms = MsSince(&t0);
+      }
       if (opt.correction || opt.flow) {
         std::vector<Unrolled> treads = UnrollAll(rgb, poses);
-        if (opt.correction) CorrectionMarkers(treads, poses, &fm);
+        times.treads_ms = MsSince(&t0);
+        if (opt.correction) {
+          CorrectionMarkers(treads, poses, &fm);
+          times.correction_ms = MsSince(&t0);
+        }
         if (opt.flow && !prev_state.empty()) {
           Flow(treads, poses, predicted, &fm);
           fm.prev_timestamp_ns = prev_t;
+          times.flow_ms = MsSince(&t0);
         }
         prev_unrolled = std::move(treads);
       }
@@ -1071,6 +1125,7 @@ struct Measurer::Impl {
       prev_state.clear();
       prev_unrolled.clear();
     }
+    times.total_ms = MsSince(&t_start);
     return fm;
   }
 };

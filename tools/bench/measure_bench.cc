@@ -49,6 +49,7 @@ void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, Measu
   std::size_t k = 0, count = 0, frames = 0;
   double err2 = 0, nees = 0;
   std::size_t nerr = 0;
+  MeasureTimes sum;
   for (auto _ : state) {
     const std::size_t i = k++ % f.images.size();
     if (i == 0) meas.Reset();
@@ -56,6 +57,11 @@ void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, Measu
         meas.Measure(f.images[i], TimestampNs(i), predicted ? f.states[i].data() : nullptr);
     state.PauseTiming();
     ++frames;
+    sum.tags_ms += fm.times.tags_ms;
+    sum.colour_ms += fm.times.colour_ms;
+    sum.treads_ms += fm.times.treads_ms;
+    sum.correction_ms += fm.times.correction_ms;
+    sum.flow_ms += fm.times.flow_ms;
     std::map<std::string, Measurement> truth;
     for (const auto& m : ProjectModelPoints(f.setup.rover, f.setup.camera, f.states[i].data()))
       truth[m.id] = m;
@@ -74,7 +80,15 @@ void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, Measu
   }
   state.counters["ms_per_frame"] = benchmark::Counter(
       double(state.iterations()), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
-  state.counters["per_frame"] = double(count) / double(std::max<std::size_t>(1, frames));
+  const double n = double(std::max<std::size_t>(1, frames));
+  state.counters["per_frame"] = double(count) / n;
+  // Each stage's own time (the Measurer's clocks), when it ran [ms].
+  for (const auto& [name, ms] : {std::pair{"tags_ms", sum.tags_ms},
+                                 {"colour_ms", sum.colour_ms},
+                                 {"treads_ms", sum.treads_ms},
+                                 {"correction_ms", sum.correction_ms},
+                                 {"flow_ms", sum.flow_ms}})
+    if (ms > 0) state.counters[name] = ms / n;
   if (nerr > 0) {
     state.counters["rms_px"] = std::sqrt(err2 / double(nerr));
     state.counters["nees_per_dof"] = nees / double(nerr);

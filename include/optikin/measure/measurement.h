@@ -39,6 +39,16 @@ struct Measurement {
   Vec3d bearing_prev = Vec3d::UnitZ();
 };
 
+// Where the time of one Measure() call went [ms, wall clock]: for benchmarks and `optikin bench`.
+struct MeasureTimes {
+  double tags_ms = 0;        // tracking (or full-frame detection) of the AprilTags
+  double colour_ms = 0;      // colour markers
+  double treads_ms = 0;      // unrolling the four treads (shared by correction markers and flow)
+  double correction_ms = 0;  // correction markers on the unrolled treads
+  double flow_ms = 0;        // Lucas-Kanade on the unrolled treads
+  double total_ms = 0;       // all of Measure(), the above included
+};
+
 struct FrameMeasurements {
   TimestampNs timestamp_ns = 0;
   // The frame the flow tracks start in (the previous frame the Measurer saw); 0 when there is
@@ -48,6 +58,7 @@ struct FrameMeasurements {
   bool full_frame_tags = false;  // tags came from full-frame detection (start-up, recovery)
   int tags_rejected = 0;         // detections dropped: unknown id or far from the prediction
   int markers_dropped = 0;       // colour markers seen but dropped (half shadow, partial)
+  MeasureTimes times;            // not written to measurements files
 };
 
 }  // namespace optikin::measure

@@ -20,8 +20,12 @@ constexpr double kCorrectionMarkerMinCos = 0.34;
 
 struct MeasureOptions {
   // AprilTags.
-  int full_frame_decimate = 2;       // libapriltag quad_decimate for full-frame detection
-  double tag_view_margin = 0.6;      // rectified view half-width: (1 + margin) x the tag's extent
+  int full_frame_decimate = 2;   // libapriltag quad_decimate for full-frame detection
+  double tag_view_margin = 0.6;  // rectified view half-width: (1 + margin) x the tag's extent
+  // libapriltag quad_decimate in the rectified view. 1.5 finds the quads at 1/1.5 resolution
+  // (corners still refined on the full view): the tags 1.6x faster, but corners 0.080 px RMS
+  // instead of 0.076 and, on `dataset3`, axle heights biased by +0.008 mm (docs/measurements.md).
+  double tag_view_decimate = 1.0;
   double tag_gate_px = 10;           // a tracked corner this far from its prediction is rejected
   double tag_sigma_floor_px = 0.05;  // corner noise floor, in the rectified view's pixels
   double tag_sigma_full_frame_px = 0.4;  // corner sigma from full-frame (raw fisheye) detection
