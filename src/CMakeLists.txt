@@ -48,7 +48,7 @@ target_link_libraries(optikin_measure PUBLIC optikin_camera optikin_kinematics
 optikin_target_defaults(optikin_measure)
 
 # replay: running the estimators over a log and comparing them with the reference sensors.
-add_library(optikin_replay STATIC replay/metrics.cc replay/runner.cc)
+add_library(optikin_replay STATIC replay/metrics.cc replay/pipeline.cc replay/runner.cc)
 target_link_libraries(optikin_replay PUBLIC optikin_io optikin_measure optikin_estimate
                                      PRIVATE nlohmann_json::nlohmann_json)
 optikin_target_defaults(optikin_replay)

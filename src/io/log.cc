@@ -249,12 +249,12 @@ Image ReadImage(const std::string& path) {
   const cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR);
   if (bgr.empty())
     throw IoError(path + ": cannot read the image (missing, corrupt or not an image)");
-  cv::Mat rgb;
-  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
   Image im;
-  im.width = rgb.cols;
-  im.height = rgb.rows;
-  im.rgb.assign(rgb.data, rgb.data + std::size_t(rgb.total()) * 3);
+  im.width = bgr.cols;
+  im.height = bgr.rows;
+  im.rgb.resize(std::size_t(bgr.total()) * 3);
+  cv::Mat rgb(bgr.rows, bgr.cols, CV_8UC3, im.rgb.data());  // converted in place: no copy
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
   return im;
 }
 

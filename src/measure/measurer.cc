@@ -7,6 +7,8 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <future>
+#include <iterator>
 #include <map>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
@@ -1092,13 +1094,26 @@ struct Measurer::Impl {
     if (predicted) kinematics::ForwardKinematics(rover, predicted, &poses);
     MeasureTimes& times = fm.times;
     auto t0 = Clock::now();
+    // With two threads the tracked tags are measured beside the markers and the treads (they
+    // share nothing but the image and the poses) and put first, as in one thread: the same
+    // measurements in the same order.
+    std::future<FrameMeasurements> tags_beside;
     if (opt.tags) {
       if (!predicted || full_frame) {
         DetectFullFrame(rgb, &fm);
+        times.tags_ms = MsSince(&t0);
+      } else if (opt.threads > 1) {
+        tags_beside = std::async(std::launch::async, [this, &rgb, &poses] {
+          FrameMeasurements tags_only;
+          Clock::time_point start = Clock::now();
+          TrackTags(rgb, poses, &tags_only);
+          tags_only.times.tags_ms = MsSince(&start);
+          return tags_only;
+        });
       } else {
         TrackTags(rgb, poses, &fm);
+        times.tags_ms = MsSince(&t0);
       }
-      times.tags_ms = MsSince(&t0);
     }
     if (predicted) {
       if (opt.colour) {
@@ -1124,6 +1139,14 @@ struct Measurer::Impl {
     } else {
       prev_state.clear();
       prev_unrolled.clear();
+    }
+    if (tags_beside.valid()) {
+      FrameMeasurements tags_only = tags_beside.get();
+      fm.measurements.insert(fm.measurements.begin(),
+                             std::make_move_iterator(tags_only.measurements.begin()),
+                             std::make_move_iterator(tags_only.measurements.end()));
+      fm.tags_rejected += tags_only.tags_rejected;
+      times.tags_ms = tags_only.times.tags_ms;
     }
     times.total_ms = MsSince(&t_start);
     return fm;

@@ -129,6 +129,13 @@ BENCHMARK(BM_ColourMarkers)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CorrectionMarkers)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_WheelFlowFourWheels)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_AllMeasurements)->Unit(benchmark::kMillisecond);
+// The tracked tags on a second thread beside the rest (MeasureOptions::threads = 2).
+void BM_AllMeasurementsTwoThreads(benchmark::State& s) {
+  MeasureOptions o;
+  o.threads = 2;
+  Run(s, o, true, MeasurementType::kTagCorner);
+}
+BENCHMARK(BM_AllMeasurementsTwoThreads)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace optikin::measure

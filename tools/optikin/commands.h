@@ -9,6 +9,7 @@
 #include "optikin/core/error.h"
 #include "optikin/io/log.h"
 #include "optikin/io/rover_io.h"
+#include "optikin/sim/synth.h"
 
 namespace optikin::tools {
 
@@ -19,6 +20,12 @@ void RegisterMeasureCommand(CLI::App& app);
 void RegisterEstimateCommand(CLI::App& app);
 void RegisterReplayCommand(CLI::App& app);
 void RegisterCalibrateCommand(CLI::App& app);
+void RegisterBenchCommand(CLI::App& app);
+
+// A rendered sample log in `dir` (`optikin demo`, `optikin bench`): rendered from `rover` with
+// `synth` unless a complete one rendered from the same (stamped in dir/demo-stamp.txt) is there.
+void EnsureSampleLog(const std::string& rover, const sim::SynthOptions& synth,
+                     const std::string& dir, bool rerender);
 
 // The rover (and its camera) a command works with on `log`: `rover_file` or else the log's
 // rover.yaml (a usage error when neither is there), its camera replaced by `camera_file` or else

@@ -34,48 +34,11 @@ struct DemoArgs {
   }
 };
 
-// What the cached sample was rendered from: a sample is reused only when all of it matches.
-std::string Stamp(const DemoArgs& a) {
-  std::ostringstream s;
-  s << "optikin " << OPTIKIN_VERSION << "\npreset " << a.synth.preset << "\nseed " << a.synth.seed
-    << "\nfps " << a.synth.fps << "\nduration " << *a.synth.duration_s << "\nrover "
-    << fs::absolute(a.rover).lexically_normal().string() << " "
-    << fs::last_write_time(a.rover).time_since_epoch().count() << "\n";
-  return s.str();
-}
-
 std::string ReadAll(const std::string& path) {
   std::ifstream f(path);
   std::stringstream s;
   s << f.rdbuf();
   return s.str();
-}
-
-// The sample log in `dir`: rendered unless a complete one with the same stamp is there.
-void EnsureSample(const DemoArgs& a, const std::string& dir) {
-  const std::string stamp_path = dir + "/demo-stamp.txt";
-  const std::string stamp = Stamp(a);
-  if (!a.rerender && fs::exists(stamp_path) && ReadAll(stamp_path) == stamp) {
-    try {
-      io::ReadLog(dir);
-      std::printf("sample log: %s (cached; --rerender renders it again)\n", dir.c_str());
-      return;
-    } catch (const Error& e) {
-      std::printf("sample log: %s is incomplete (%s); rendering it again\n", dir.c_str(), e.what());
-    }
-  }
-  fs::remove_all(dir);
-  std::printf("sample log: rendering %.0f s of the `%s` preset at %.0f frames/s into %s\n",
-              *a.synth.duration_s, a.synth.preset.c_str(), a.synth.fps, dir.c_str());
-  std::fflush(stdout);
-  const bool tty = isatty(fileno(stderr));
-  const sim::SynthResult r = sim::Synthesize(a.rover, a.synth, dir, [tty](int done, int total) {
-    if (tty || done == total)
-      std::fprintf(stderr, "%srender %d/%d frames%s", tty ? "\r" : "", done, total,
-                   done == total ? "\n" : "");
-  });
-  std::printf("sample log: %d frames in %.1f s\n", r.frames_written, r.seconds);
-  std::ofstream(stamp_path) << stamp;  // written last: a cut-short render is never reused
 }
 
 void RunDemo(const DemoArgs& a) {
@@ -86,7 +49,7 @@ void RunDemo(const DemoArgs& a) {
       "poster's sequential method, against the rover's own (simulated) sensors\n\n");
   const std::string sample = a.out + "/sample";
   fs::create_directories(a.out);
-  EnsureSample(a, sample);
+  EnsureSampleLog(a.rover, a.synth, sample, a.rerender);
   std::printf("\n");
   ReplayRequest r;
   r.log = sample;
@@ -105,6 +68,43 @@ void RunDemo(const DemoArgs& a) {
 }
 
 }  // namespace
+
+// What the cached sample was rendered from: a sample is reused only when all of it matches.
+std::string SampleStamp(const std::string& rover, const sim::SynthOptions& synth) {
+  std::ostringstream s;
+  s << "optikin " << OPTIKIN_VERSION << "\npreset " << synth.preset << "\nseed " << synth.seed
+    << "\nfps " << synth.fps << "\nduration " << synth.duration_s.value_or(-1) << "\nrover "
+    << fs::absolute(rover).lexically_normal().string() << " "
+    << fs::last_write_time(rover).time_since_epoch().count() << "\n";
+  return s.str();
+}
+
+void EnsureSampleLog(const std::string& rover, const sim::SynthOptions& synth,
+                     const std::string& dir, bool rerender) {
+  const std::string stamp_path = dir + "/demo-stamp.txt";
+  const std::string stamp = SampleStamp(rover, synth);
+  if (!rerender && fs::exists(stamp_path) && ReadAll(stamp_path) == stamp) {
+    try {
+      io::ReadLog(dir);
+      std::printf("sample log: %s (cached; --rerender renders it again)\n", dir.c_str());
+      return;
+    } catch (const Error& e) {
+      std::printf("sample log: %s is incomplete (%s); rendering it again\n", dir.c_str(), e.what());
+    }
+  }
+  fs::remove_all(dir);
+  std::printf("sample log: rendering %.0f s of the `%s` preset at %.0f frames/s into %s\n",
+              synth.duration_s.value_or(0), synth.preset.c_str(), synth.fps, dir.c_str());
+  std::fflush(stdout);
+  const bool tty = isatty(fileno(stderr));
+  const sim::SynthResult r = sim::Synthesize(rover, synth, dir, [tty](int done, int total) {
+    if (tty || done == total)
+      std::fprintf(stderr, "%srender %d/%d frames%s", tty ? "\r" : "", done, total,
+                   done == total ? "\n" : "");
+  });
+  std::printf("sample log: %d frames in %.1f s\n", r.frames_written, r.seconds);
+  std::ofstream(stamp_path) << stamp;  // written last: a cut-short render is never reused
+}
 
 void RegisterDemoCommand(CLI::App& app) {
   auto a = std::make_shared<DemoArgs>();

@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   optikin::tools::RegisterEstimateCommand(app);
   optikin::tools::RegisterReplayCommand(app);
   optikin::tools::RegisterCalibrateCommand(app);
+  optikin::tools::RegisterBenchCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
