@@ -46,7 +46,7 @@ optikin_add_test(optikin_io_test
 
 optikin_add_test(optikin_kinematics_test kinematics/rover_model_test.cc)
 
-optikin_add_test(optikin_replay_test replay/metrics_test.cc replay/runner_test.cc
+optikin_add_test(optikin_replay_test replay/metrics_test.cc replay/pipeline_test.cc replay/runner_test.cc
   LIBS nlohmann_json::nlohmann_json)
 
 optikin_add_test(optikin_sim_test sim/renderer_test.cc sim/trajectory_test.cc sim/synth_test.cc

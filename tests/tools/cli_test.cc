@@ -326,6 +326,28 @@ TEST(Cli, ReplayStopsCleanlyOnCtrlCAndKeepsWhatItComputed) {
   EXPECT_FALSE(std::filesystem::exists(partial));
 }
 
+TEST(Cli, BenchPrintsTheStagesAsOneJsonObject) {
+  const RenderedLog rendered("bench",
+                             "--preset short --duration 0.8 --fps 5 --width 640 --height 512");
+  ASSERT_EQ(rendered.synth.code, 0) << rendered.synth.out;
+  Result r = RunOptikin("bench " + rendered.log.string() + " --frames 4 --json 2>/dev/null");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(r.out);  // stdout is the object alone
+  EXPECT_EQ(j["frames"], 4);
+  EXPECT_EQ(j["frame_size"], nlohmann::json::array({640, 512}));
+  for (const char* s : {"decode", "predict", "apriltag", "colour", "treads", "correction", "flow",
+                        "solve", "covariance"})
+    EXPECT_GE(j["stages_ms"][s].get<double>(), 0) << s;
+  EXPECT_GT(j["stages_ms"]["apriltag"].get<double>(), 0);
+  EXPECT_GT(j["stages_ms"]["solve"].get<double>(), 0);
+  for (const char* k : {"pipeline_ms_median", "fullframe_apriltag_ms_median", "fps_1thread",
+                        "fps_2threads", "fps_from_files_1thread", "fps_from_files_2threads"})
+    EXPECT_GT(j[k].get<double>(), 0) << k;
+  EXPECT_TRUE(j["identical_results_2threads"].get<bool>());
+  r = RunOptikin("bench " + rendered.log.string() + " --frames 1");
+  EXPECT_EQ(r.code, 2) << r.out;
+}
+
 TEST(Cli, DemoRendersTheSampleOnceAndReplaysIt) {
   const auto out =
       std::filesystem::temp_directory_path() / ("optikin_cli_demo_" + std::to_string(getpid()));

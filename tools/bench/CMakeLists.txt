@@ -27,3 +27,8 @@ optikin_target_defaults(optikin_estimate_bench)
 add_executable(optikin_measurement_chi2 measurement_chi2.cc)
 target_link_libraries(optikin_measurement_chi2 PRIVATE optikin::optikin)
 optikin_target_defaults(optikin_measurement_chi2)
+
+add_executable(optikin_pipeline_bench pipeline_bench.cc)
+target_link_libraries(optikin_pipeline_bench PRIVATE optikin::optikin benchmark::benchmark)
+target_compile_definitions(optikin_pipeline_bench PRIVATE OPTIKIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+optikin_target_defaults(optikin_pipeline_bench)
