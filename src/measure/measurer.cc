@@ -335,6 +335,24 @@ struct Measurer::Impl {
       ProjectGrid(
           v.n, v.n, [&](double px, double py) { return v.Ray(px, py); }, &mx, &my);
       cv::Mat patch = Resample(rgb, mx, my, true);
+      {
+        // Beyond the predicted outline of the tag's white border grown by the gate, nothing can
+        // be this tag (a corner out there is rejected below): blanked, the detector finds no
+        // edges to cluster and fit there. Measured: the tags 1.7x faster, corners the same to
+        // the last digit (docs/measurements.md).
+        std::vector<cv::Point> outline;
+        for (const Vec3d& c : TagCorners(t.size * 10.0 / 8.0)) {
+          const Vec3d p = v.R.transpose() * (cam_from_tag * c);
+          outline.emplace_back(int(std::lround(v.f * p.x() / p.z() + v.c)),
+                               int(std::lround(v.f * p.y() / p.z() + v.c)));
+        }
+        cv::Mat keep(patch.size(), CV_8U, cv::Scalar(0));
+        cv::fillConvexPoly(keep, outline, cv::Scalar(255));
+        const int grow = int(std::ceil(opt.tag_gate_px)) + 2;
+        cv::dilate(keep, keep,
+                   cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * grow + 1, 2 * grow + 1)));
+        patch.setTo(cv::Scalar(255), ~keep);
+      }
       image_u8_t im{patch.cols, patch.rows, int(patch.step), patch.data};
       zarray_t* found = apriltag_detector_detect(local, &im);
       for (int i = 0; i < zarray_size(found); ++i) {
