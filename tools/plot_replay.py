@@ -17,6 +17,7 @@ import json
 import math
 import os
 import sys
+import traceback
 
 import matplotlib
 
@@ -52,6 +53,31 @@ def unit_of(info):
     return ("deg", 180 / math.pi) if info["unit"] == "rad" else ("mm", 1000.0)
 
 
+def run_split(tasks):
+    """Runs the tasks, half of them in a forked child when there is a second core."""
+    if (os.cpu_count() or 1) < 2 or len(tasks) < 2 or not hasattr(os, "fork"):
+        for t in tasks:
+            t()
+        return
+    mine, theirs = tasks[0::2], tasks[1::2]
+    pid = os.fork()
+    if pid == 0:
+        code = 0
+        try:
+            for t in theirs:
+                t()
+        except BaseException:  # noqa: B902 - report anything, then leave without cleanup
+            traceback.print_exc()
+            code = 1
+        sys.stdout.flush()
+        os._exit(code)
+    for t in mine:
+        t()
+    _, status = os.waitpid(pid, 0)
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit("a plotting process failed (its error is above)")
+
+
 def main(out_dir):
     with open(os.path.join(out_dir, "metrics.json")) as f:
         metrics = json.load(f)
@@ -72,7 +98,7 @@ def main(out_dir):
     if metrics.get("interrupted"):
         title += " (interrupted: partial)"
 
-    for name in joints:
+    def plot_joint(name):
         info = metrics["methods"][methods[0]]["joints"][name]
         unit, scale = unit_of(info)
         wheel = name in wheels
@@ -130,80 +156,85 @@ def main(out_dir):
         fig.savefig(os.path.join(plots, name + ".png"), dpi=100)
         plt.close(fig)
 
-    # Error histograms, one panel per joint.
-    cols = 2 if len(joints) <= 4 else (3 if len(joints) <= 9 else 4)
-    rows = int(math.ceil(len(joints) / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.8 * rows), squeeze=False)
-    for i, name in enumerate(joints):
-        ax = axes[i // cols][i % cols]
-        unit, scale = unit_of(metrics["methods"][methods[0]]["joints"][name])
-        series = {m: [x * scale for x in data[m][1][name + "_error"] if math.isfinite(x)]
-                  for m in methods}
-        everything = sorted(abs(x) for v in series.values() for x in v)
-        if everything:
-            lim = everything[min(len(everything) - 1, int(0.99 * len(everything)))] or 1e-9
-            bins = [-lim + 2 * lim * b / 40 for b in range(41)]
-            for k, m in enumerate(methods):
-                ax.hist([min(max(x, -lim), lim) for x in series[m]], bins=bins, alpha=0.5,
-                        color=colour(m, k), label=m)
-        ax.set_title(name, fontsize=9)
-        ax.set_xlabel("error [%s]" % unit, fontsize=8)
-        ax.tick_params(labelsize=7)
-        if i == 0:
-            ax.legend(fontsize=7)
-    for j in range(len(joints), rows * cols):
-        axes[j // cols][j % cols].axis("off")
-    fig.suptitle("%s — error histograms (clipped at the 99th percentile)" % title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(os.path.join(plots, "error_histograms.png"), dpi=100)
-    plt.close(fig)
+    def plot_histograms():
+        # Error histograms, one panel per joint.
+        cols = 2 if len(joints) <= 4 else (3 if len(joints) <= 9 else 4)
+        rows = int(math.ceil(len(joints) / cols))
+        fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.8 * rows), squeeze=False)
+        for i, name in enumerate(joints):
+            ax = axes[i // cols][i % cols]
+            unit, scale = unit_of(metrics["methods"][methods[0]]["joints"][name])
+            series = {m: [x * scale for x in data[m][1][name + "_error"] if math.isfinite(x)]
+                      for m in methods}
+            everything = sorted(abs(x) for v in series.values() for x in v)
+            if everything:
+                lim = everything[min(len(everything) - 1, int(0.99 * len(everything)))] or 1e-9
+                bins = [-lim + 2 * lim * b / 40 for b in range(41)]
+                for k, m in enumerate(methods):
+                    ax.hist([min(max(x, -lim), lim) for x in series[m]], bins=bins, alpha=0.5,
+                            color=colour(m, k), label=m)
+            ax.set_title(name, fontsize=9)
+            ax.set_xlabel("error [%s]" % unit, fontsize=8)
+            ax.tick_params(labelsize=7)
+            if i == 0:
+                ax.legend(fontsize=7)
+        for j in range(len(joints), rows * cols):
+            axes[j // cols][j % cols].axis("off")
+        fig.suptitle("%s — error histograms (clipped at the 99th percentile)" % title, fontsize=10)
+        fig.tight_layout()
+        fig.savefig(os.path.join(plots, "error_histograms.png"), dpi=100)
+        plt.close(fig)
 
-    # Summary: MAE per joint (log scale), 2-sigma coverage, wheel drift.
-    fig, (ax_mae, ax_cov, ax_drift) = plt.subplots(
-        1, 3, figsize=(15, 5), gridspec_kw={"width_ratios": [3, 3, 2]})
-    width = 0.8 / len(methods)
-    labels = []
-    for i, name in enumerate(joints):
-        unit, _ = unit_of(metrics["methods"][methods[0]]["joints"][name])
-        labels.append("%s [%s]" % (name, unit))
-    for k, m in enumerate(methods):
-        mae, cover = [], []
-        for name in joints:
-            jm = metrics["methods"][m]["joints"][name]
-            _, scale = unit_of(jm)
-            mae.append((jm["mae"] or 0) * scale)
-            cover.append(100 * (jm["coverage_2sigma"] or 0))
-        x = [i + (k - (len(methods) - 1) / 2) * width for i in range(len(joints))]
-        ax_mae.barh(x, mae, height=width, color=colour(m, k), label=m)
-        ax_cov.barh(x, cover, height=width, color=colour(m, k), label=m)
-        drift = [metrics["methods"][m]["wheels"][w]["max_drift_rad"] or 0 for w in sorted(wheels)]
-        xd = [i + (k - (len(methods) - 1) / 2) * width for i in range(len(wheels))]
-        ax_drift.barh(xd, drift, height=width, color=colour(m, k), label=m)
-    for ax in (ax_mae, ax_cov):
-        ax.set_yticks(range(len(joints)))
-        ax.set_yticklabels(labels, fontsize=8)
-        ax.invert_yaxis()
-        ax.grid(axis="x", alpha=0.3)
-    ax_mae.set_xscale("log")
-    ax_mae.xaxis.set_major_locator(ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
-    ax_mae.xaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: "%g" % v))
-    ax_mae.xaxis.set_minor_formatter(ticker.NullFormatter())
-    ax_mae.set_xlabel("MAE (deg or mm, log scale)")
-    ax_mae.legend(fontsize=8)
-    ax_cov.axvline(95.4, color="black", lw=0.8, ls="--")
-    ax_cov.set_xlim(0, 100)
-    ax_cov.set_xlabel("frames with |error| ≤ 2σ [%]  (dashed: 95.4% if σ is honest)")
-    ax_drift.set_yticks(range(len(wheels)))
-    ax_drift.set_yticklabels(sorted(wheels), fontsize=8)
-    ax_drift.invert_yaxis()
-    ax_drift.set_xlabel("maximum wheel drift [rad]")
-    ax_drift.grid(axis="x", alpha=0.3)
-    fig.suptitle("%s — %d frames, %.0f s, against %s" % (
-        title, metrics["frames"], metrics.get("duration_s", 0), metrics.get("reference", "")),
-        fontsize=11)
-    fig.tight_layout()
-    fig.savefig(os.path.join(plots, "summary.png"), dpi=100)
-    plt.close(fig)
+    def plot_summary():
+        # Summary: MAE per joint (log scale), 2-sigma coverage, wheel drift.
+        fig, (ax_mae, ax_cov, ax_drift) = plt.subplots(
+            1, 3, figsize=(15, 5), gridspec_kw={"width_ratios": [3, 3, 2]})
+        width = 0.8 / len(methods)
+        labels = []
+        for i, name in enumerate(joints):
+            unit, _ = unit_of(metrics["methods"][methods[0]]["joints"][name])
+            labels.append("%s [%s]" % (name, unit))
+        for k, m in enumerate(methods):
+            mae, cover = [], []
+            for name in joints:
+                jm = metrics["methods"][m]["joints"][name]
+                _, scale = unit_of(jm)
+                mae.append((jm["mae"] or 0) * scale)
+                cover.append(100 * (jm["coverage_2sigma"] or 0))
+            x = [i + (k - (len(methods) - 1) / 2) * width for i in range(len(joints))]
+            ax_mae.barh(x, mae, height=width, color=colour(m, k), label=m)
+            ax_cov.barh(x, cover, height=width, color=colour(m, k), label=m)
+            drift = [metrics["methods"][m]["wheels"][w]["max_drift_rad"] or 0 for w in sorted(wheels)]
+            xd = [i + (k - (len(methods) - 1) / 2) * width for i in range(len(wheels))]
+            ax_drift.barh(xd, drift, height=width, color=colour(m, k), label=m)
+        for ax in (ax_mae, ax_cov):
+            ax.set_yticks(range(len(joints)))
+            ax.set_yticklabels(labels, fontsize=8)
+            ax.invert_yaxis()
+            ax.grid(axis="x", alpha=0.3)
+        ax_mae.set_xscale("log")
+        ax_mae.xaxis.set_major_locator(ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        ax_mae.xaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: "%g" % v))
+        ax_mae.xaxis.set_minor_formatter(ticker.NullFormatter())
+        ax_mae.set_xlabel("MAE (deg or mm, log scale)")
+        ax_mae.legend(fontsize=8)
+        ax_cov.axvline(95.4, color="black", lw=0.8, ls="--")
+        ax_cov.set_xlim(0, 100)
+        ax_cov.set_xlabel("frames with |error| ≤ 2σ [%]  (dashed: 95.4% if σ is honest)")
+        ax_drift.set_yticks(range(len(wheels)))
+        ax_drift.set_yticklabels(sorted(wheels), fontsize=8)
+        ax_drift.invert_yaxis()
+        ax_drift.set_xlabel("maximum wheel drift [rad]")
+        ax_drift.grid(axis="x", alpha=0.3)
+        fig.suptitle("%s — %d frames, %.0f s, against %s" % (
+            title, metrics["frames"], metrics.get("duration_s", 0), metrics.get("reference", "")),
+            fontsize=11)
+        fig.tight_layout()
+        fig.savefig(os.path.join(plots, "summary.png"), dpi=100)
+        plt.close(fig)
+    # The figures are independent: two processes draw them when there are two cores.
+    tasks = [lambda n=name: plot_joint(n) for name in joints] + [plot_histograms, plot_summary]
+    run_split(tasks)
     print("wrote %d plots to %s" % (len(joints) + 2, plots))
 
 

@@ -12,6 +12,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <thread>
 
 #include "commands.h"
 #include "optikin/core/error.h"
@@ -77,6 +78,8 @@ void Run(const EstimateArgs& a) {
   o.joint.use_correction = uses("correction");
   o.joint.use_flow = uses("flow");
   o.measurements_file = a.measurements;
+  // The tags on a second thread when there is a second core (the same results).
+  o.measure.threads = std::thread::hardware_concurrency() > 1 ? 2 : 1;
   if (a.write_measurements && a.measurements.empty())
     o.measurements_out = a.out + "/measurements.jsonl";
   const bool tty = isatty(STDERR_FILENO);

@@ -14,6 +14,7 @@
 #include <fstream>
 #include <memory>
 #include <sstream>
+#include <thread>
 
 #include "commands.h"
 #include "optikin/core/error.h"
@@ -179,6 +180,8 @@ ReplaySummary Replay(const ReplayRequest& r) {
         {m, r.out + "/" + m + "/states.csv", r.out + "/" + m + "/covariance.jsonl"});
   }
   o.measurements_file = r.measurements;
+  // The tags on a second thread when there is a second core (the same results).
+  o.measure.threads = std::thread::hardware_concurrency() > 1 ? 2 : 1;
   ReplayProgress progress("replay");
   o.progress = [&progress](std::size_t d, std::size_t n) { progress(d, n); };
   o.skipped = [](TimestampNs t, const std::string& why) {
