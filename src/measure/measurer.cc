@@ -1098,7 +1098,7 @@ struct Measurer::Impl {
                             bool full_frame) {
     if (rgb_in.width != cam.width() || rgb_in.height != cam.height() ||
         rgb_in.rgb.size() != std::size_t(rgb_in.width) * rgb_in.height * 3)
-      throw InputError("", "image",
+      throw InputError("frame " + std::to_string(t) + " ns", "image",
                        "expected the camera's " + std::to_string(cam.width()) + "x" +
                            std::to_string(cam.height()) + " px, got " +
                            std::to_string(rgb_in.width) + "x" + std::to_string(rgb_in.height) +

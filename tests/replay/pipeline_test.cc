@@ -138,7 +138,10 @@ TEST_F(PipelineTest, ABadFrameIsSkippedAndTheNextOneRecovers) {
   ASSERT_EQ(r.size(), frames.size());
   EXPECT_EQ(r[2].skipped, "frame 2: the driver lost it");
   EXPECT_TRUE(r[2].estimates.empty());
-  EXPECT_NE(r[4].skipped.find("expected the camera's"), std::string::npos) << r[4].skipped;
+  EXPECT_NE(r[4].skipped.find("frame " + std::to_string(frames[4].timestamp_ns) +
+                              " ns: image: expected the camera's"),
+            std::string::npos)
+      << r[4].skipped;
   for (const std::size_t i : {3u, 5u, 6u}) {
     ASSERT_EQ(r[i].estimates.size(), 1u) << i;
     EXPECT_TRUE(r[i].estimates[0].status.estimated) << i;
