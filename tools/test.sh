@@ -20,7 +20,7 @@ if [ "${1:-}" = "--sanitize" ]; then
   # the sanitizers they cost a third of the suite's time, and the library code they drive has
   # its own tests here (docs/development.md).
   ctest --output-on-failure -j"$(nproc)" \
-    -E '^(Cli\.(CalibrateWritesARoverFileThatRemovesTheOffsets|ReplayComparesBothMethodsWithTheReference|DemoRendersTheSampleOnceAndReplaysIt|EstimateWritesOneRowPerFrameForBothMethods|MeasureWritesOneLinePerFrameAndSkipsACorruptFrame)|Measure\.CorrectionMarkerReportedExactlyWhenVisible)$'
+    -E '^(Cli\.(BenchPrintsTheStagesAsOneJsonObject|CalibrateWritesARoverFileThatRemovesTheOffsets|ReplayComparesBothMethodsWithTheReference|DemoRendersTheSampleOnceAndReplaysIt|EstimateWritesOneRowPerFrameForBothMethods|MeasureWritesOneLinePerFrameAndSkipsACorruptFrame)|Measure\.CorrectionMarkerReportedExactlyWhenVisible)$'
 else
   ctest --output-on-failure -j"$(nproc)"
 fi

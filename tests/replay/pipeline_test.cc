@@ -10,6 +10,7 @@
 #include <filesystem>
 
 #include "optikin/core/error.h"
+#include "optikin/io/camera_io.h"
 #include "optikin/io/log.h"
 #include "optikin/io/rover_io.h"
 #include "optikin/sim/synth.h"
@@ -28,9 +29,12 @@ class PipelineTest : public ::testing::Test {
     o.preset = "short";
     o.fps = 5;
     o.duration_s = 1.4;
+    o.width = 640;  // a quarter of the pixels: the same code paths, a quarter of the time
+    o.height = 512;
     sim::Synthesize(std::string(OPTIKIN_SOURCE_DIR) + "/calib/rover.yaml", o, dir_);
     log_ = new io::Log(io::ReadLog(dir_));
     setup_ = new io::RoverSetup(io::ReadRoverSetup(log_->rover_file));
+    setup_->camera = io::ReadCamera(log_->camera_file);  // the log's (scaled) camera
   }
   static void TearDownTestSuite() {
     delete log_;

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "optikin/io/camera_io.h"
 #include "optikin/io/log.h"
 #include "optikin/io/rover_io.h"
 #include "optikin/io/states_io.h"
@@ -37,6 +38,8 @@ class RunLogTest : public ::testing::Test {
     o.preset = "short";
     o.fps = 5;
     o.duration_s = 1.2;
+    o.width = 640;  // a quarter of the pixels: the same code paths, a quarter of the time
+    o.height = 512;
     sim::Synthesize(std::string(OPTIKIN_SOURCE_DIR) + "/calib/rover.yaml", o, dir_ + "/log");
   }
   static void TearDownTestSuite() { fs::remove_all(dir_); }
@@ -44,7 +47,8 @@ class RunLogTest : public ::testing::Test {
   RunResult Run(const std::string& out, bool prefetch, const std::atomic<bool>* stop = nullptr,
                 std::vector<TimestampNs>* skipped = nullptr) {
     const io::Log log = io::ReadLog(dir_ + "/log");
-    const io::RoverSetup setup = io::ReadRoverSetup(log.rover_file);
+    io::RoverSetup setup = io::ReadRoverSetup(log.rover_file);
+    setup.camera = io::ReadCamera(log.camera_file);  // the log's (scaled) camera
     fs::create_directories(out);
     RunOptions o;
     o.methods = {{"joint", out + "/joint.csv", out + "/joint.jsonl"},
