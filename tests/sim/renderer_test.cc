@@ -12,6 +12,7 @@
 #include <set>
 
 #include "optikin/io/rover_io.h"
+#include "optikin/sim/synth.h"
 #include "sim/tag_ring.h"
 
 namespace optikin::sim {
@@ -168,8 +169,16 @@ TEST(Renderer, TagsFromZeroToEightyFiveDegreesOffAxisAreDetected) {
     EXPECT_TRUE(ids.count(int(i))) << "tag at " << angles[i] << " deg off axis not detected";
 }
 
+// Half-size images (a quarter of the pixels) where a test compares whole images: the same code,
+// a quarter of the time.
+io::RoverSetup HalfSize() {
+  io::RoverSetup s = io::ReadRoverSetup(kRover);
+  s.camera = ScaleCamera(s.camera, s.camera.width() / 2, s.camera.height() / 2);
+  return s;
+}
+
 TEST(Renderer, SameSeedSameImage) {
-  const io::RoverSetup s = io::ReadRoverSetup(kRover);
+  const io::RoverSetup s = HalfSize();
   RenderOptions o;
   o.seed = 42;
   const std::vector<double> q = {0.05, 0, 0, 0, 0.1, -0.1, 1, 2, 3, 4};
@@ -200,7 +209,7 @@ TEST(Renderer, ShadowsDarkenWhatTheSunCannotSee) {
 }
 
 TEST(Renderer, MotionBlurAveragesSubFramesAndExposureScales) {
-  const io::RoverSetup s = io::ReadRoverSetup(kRover);
+  const io::RoverSetup s = HalfSize();
   const Renderer r(s.rover, s.camera, Clean());
   std::vector<double> q0(10, 0.0), q1(10, 0.0);
   q1[6] = q1[7] = q1[8] = q1[9] = 0.4;  // the wheels turn during the exposure
@@ -213,7 +222,7 @@ TEST(Renderer, MotionBlurAveragesSubFramesAndExposureScales) {
   const Image blurred = r.RenderBlurred({q0, q1}, {GroundPose{}, GroundPose{0, 0.05, 0}}, {}, 0);
   long changed = 0;
   for (std::size_t i = 0; i < sharp.rgb.size(); ++i) changed += sharp.rgb[i] != blurred.rgb[i];
-  EXPECT_GT(changed, 10000) << "the moving ground and wheels must smear";
+  EXPECT_GT(changed, 50000) << "the moving ground and wheels must smear";  // 35% measured
   EXPECT_THROW(r.RenderBlurred({q0, q1}, {GroundPose{}}, {}, 0), std::invalid_argument);
   // A brighter exposure brightens every lit pixel (no noise: exactly monotonic).
   FrameLighting bright;
@@ -225,7 +234,7 @@ TEST(Renderer, MotionBlurAveragesSubFramesAndExposureScales) {
     brighter += b.rgb[i] > sharp.rgb[i];
   }
   EXPECT_EQ(darker, 0);
-  EXPECT_GT(brighter, 500000);
+  EXPECT_GT(brighter, 400000);  // of 983 040 values; 614 316 measured
 }
 
 TEST(Renderer, OutsideTheLensCircleIsBlack) {
