@@ -56,10 +56,9 @@ void DecodeFrame(const std::string& path, Frame* frame) {
 
 LogFrameSource::LogFrameSource(const io::Log& log, int ahead) : log_(log), ahead_(ahead) {}
 
-LogFrameSource::~LogFrameSource() {
-  for (auto& f : pending_)
-    if (f.valid()) f.wait();
-}
+// The pending decodes finish in their futures' destructors (std::async's); deferred ones are
+// dropped without running.
+LogFrameSource::~LogFrameSource() = default;
 
 void LogFrameSource::Fill() {
   const std::size_t want = std::size_t(std::max(1, ahead_ + 1));

@@ -193,7 +193,7 @@ TEST(Renderer, SameSeedSameImage) {
 }
 
 TEST(Renderer, ShadowsDarkenWhatTheSunCannotSee) {
-  const io::RoverSetup s = io::ReadRoverSetup(kRover);
+  const io::RoverSetup s = HalfSize();
   RenderOptions lit = Clean(), shadowed = Clean();
   shadowed.shadows = true;
   const std::vector<double> q(10, 0.0);
@@ -204,7 +204,7 @@ TEST(Renderer, ShadowsDarkenWhatTheSunCannotSee) {
     darker += b.rgb[i] + 10 < a.rgb[i];
     brighter += b.rgb[i] > a.rgb[i] + 10;
   }
-  EXPECT_GT(darker, 5000) << "the rover casts no shadow";
+  EXPECT_GT(darker, 5000) << "the rover casts no shadow";  // 24 684 measured
   EXPECT_EQ(brighter, 0);
 }
 
