@@ -65,7 +65,7 @@ RunResult RunLog(const io::Log& log, const io::RoverSetup& setup, const RunOptio
     } else {
       const auto t_wait = Clock::now();
       Frame frame;
-      source.Next(&frame);
+      if (!source.Next(&frame)) break;  // (the source holds exactly the log's frames)
       read_ms = MsSince(t_wait);
       r = pipeline.Process(frame);
       if (!r.skipped.empty()) {
