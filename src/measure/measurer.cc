@@ -1112,29 +1112,32 @@ struct Measurer::Impl {
     if (predicted) kinematics::ForwardKinematics(rover, predicted, &poses);
     MeasureTimes& times = fm.times;
     auto t0 = Clock::now();
-    // With two threads the tracked tags are measured beside the markers and the treads (they
-    // share nothing but the image and the poses) and put first, as in one thread: the same
-    // measurements in the same order.
+    // With two threads the tracked tags and the colour markers are measured beside the treads
+    // (they share nothing but the image and the poses) and put first, as in one thread: the
+    // same measurements in the same order.
+    const bool beside = opt.tags && predicted && !full_frame && opt.threads > 1;
     std::future<FrameMeasurements> tags_beside;
-    if (opt.tags) {
-      if (!predicted || full_frame) {
+    if (beside) {
+      tags_beside = std::async(std::launch::async, [this, &rgb, &poses] {
+        FrameMeasurements side;
+        Clock::time_point start = Clock::now();
+        TrackTags(rgb, poses, &side);
+        side.times.tags_ms = MsSince(&start);
+        if (opt.colour) {
+          ColourMarkers(rgb, poses, &side);
+          side.times.colour_ms = MsSince(&start);
+        }
+        return side;
+      });
+    } else if (opt.tags) {
+      if (!predicted || full_frame)
         DetectFullFrame(rgb, &fm);
-        times.tags_ms = MsSince(&t0);
-      } else if (opt.threads > 1) {
-        tags_beside = std::async(std::launch::async, [this, &rgb, &poses] {
-          FrameMeasurements tags_only;
-          Clock::time_point start = Clock::now();
-          TrackTags(rgb, poses, &tags_only);
-          tags_only.times.tags_ms = MsSince(&start);
-          return tags_only;
-        });
-      } else {
+      else
         TrackTags(rgb, poses, &fm);
-        times.tags_ms = MsSince(&t0);
-      }
+      times.tags_ms = MsSince(&t0);
     }
     if (predicted) {
-      if (opt.colour) {
+      if (opt.colour && !beside) {
         ColourMarkers(rgb, poses, &fm);
         times.colour_ms = MsSince(&t0);
       }
@@ -1159,12 +1162,14 @@ struct Measurer::Impl {
       prev_unrolled.clear();
     }
     if (tags_beside.valid()) {
-      FrameMeasurements tags_only = tags_beside.get();
+      FrameMeasurements side = tags_beside.get();
       fm.measurements.insert(fm.measurements.begin(),
-                             std::make_move_iterator(tags_only.measurements.begin()),
-                             std::make_move_iterator(tags_only.measurements.end()));
-      fm.tags_rejected += tags_only.tags_rejected;
-      times.tags_ms = tags_only.times.tags_ms;
+                             std::make_move_iterator(side.measurements.begin()),
+                             std::make_move_iterator(side.measurements.end()));
+      fm.tags_rejected += side.tags_rejected;
+      fm.markers_dropped += side.markers_dropped;
+      times.tags_ms = side.times.tags_ms;
+      times.colour_ms = side.times.colour_ms;
     }
     times.total_ms = MsSince(&t_start);
     return fm;

@@ -48,7 +48,7 @@ struct MeasureOptions {
   // pool costs more than it gains (parallelism belongs one level up: a frame per thread). The
   // Measurer sets cv::setNumThreads to this (process-wide); -1 leaves OpenCV's setting alone.
   int opencv_threads = 1;
-  // 2: the tracked tags are measured on a second thread beside the colour markers and the
+  // 2: the tracked tags and the colour markers are measured on a second thread beside the
   // treads (the same measurements, in the same order, as with 1).
   int threads = 1;
 };
