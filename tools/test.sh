@@ -16,11 +16,11 @@ else
 fi
 cd "$dir"
 if [ "${1:-}" = "--sanitize" ]; then
-  # End-to-end commands on rendered logs, checked for their figures in the Release run; under
-  # the sanitizers they cost a third of the suite's time, and the library code they drive has
-  # its own tests here (docs/development.md).
+  # End-to-end commands on rendered logs and accuracy sweeps over many frames or seeds, checked
+  # for their figures in the Release run; under the sanitizers they cost over a third of the
+  # suite's time, and the code they drive runs here in the other tests (docs/development.md).
   ctest --output-on-failure -j"$(nproc)" \
-    -E '^(Cli\.(BenchPrintsTheStagesAsOneJsonObject|CalibrateWritesARoverFileThatRemovesTheOffsets|ReplayComparesBothMethodsWithTheReference|DemoRendersTheSampleOnceAndReplaysIt|EstimateWritesOneRowPerFrameForBothMethods|MeasureWritesOneLinePerFrameAndSkipsACorruptFrame)|Measure\.CorrectionMarkerReportedExactlyWhenVisible)$'
+    -E '^(Cli\.(BenchPrintsTheStagesAsOneJsonObject|CalibrateWritesARoverFileThatRemovesTheOffsets|ReplayComparesBothMethodsWithTheReference|DemoRendersTheSampleOnceAndReplaysIt|EstimateWritesOneRowPerFrameForBothMethods|MeasureWritesOneLinePerFrameAndSkipsACorruptFrame)|Measure\.(CorrectionMarkerReportedExactlyWhenVisible|TrackedTagCornersLandOnTheTruth|ColourMarkersLandOnTheirCentres)|JointEstimator\.NoisyMeasurementsLandInsideTheReportedCovariance|Calibrate\.NoisyDataLandInsideTheReportedUncertainty)$'
 else
   ctest --output-on-failure -j"$(nproc)"
 fi
