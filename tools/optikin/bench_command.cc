@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -31,6 +32,23 @@ struct BenchArgs {
   std::string camera;
   int frames = 60;
   bool json = false;
+};
+
+// While alive, what is printed to stdout goes to stderr.
+struct StdoutToStderr {
+  int saved;
+  StdoutToStderr() {
+    std::fflush(stdout);
+    saved = dup(fileno(stdout));
+    dup2(fileno(stderr), fileno(stdout));
+  }
+  ~StdoutToStderr() {
+    std::fflush(stdout);
+    dup2(saved, fileno(stdout));
+    close(saved);
+  }
+  StdoutToStderr(const StdoutToStderr&) = delete;
+  StdoutToStderr& operator=(const StdoutToStderr&) = delete;
 };
 
 double Median(const std::vector<double>& v) { return v.empty() ? 0.0 : replay::Median(v); }
@@ -97,25 +115,10 @@ void RunBench(const BenchArgs& a) {
     synth.duration_s = 0.1 * a.frames + 0.2;
     dir = a.out + "/sample";
     fs::create_directories(a.out);
-    if (!a.json) {
-      EnsureSampleLog(rover, synth, dir, false);
-    } else {
-      // Keep stdout one JSON object: the sample's messages go to stderr.
-      std::fflush(stdout);
-      const int saved = dup(fileno(stdout));
-      dup2(fileno(stderr), fileno(stdout));
-      try {
-        EnsureSampleLog(rover, synth, dir, false);
-      } catch (...) {
-        std::fflush(stdout);
-        dup2(saved, fileno(stdout));
-        close(saved);
-        throw;
-      }
-      std::fflush(stdout);
-      dup2(saved, fileno(stdout));
-      close(saved);
-    }
+    // With --json stdout is one JSON object: the sample's messages go to stderr.
+    std::optional<StdoutToStderr> quiet;
+    if (a.json) quiet.emplace();
+    EnsureSampleLog(rover, synth, dir, false);
   }
   io::Log log = io::ReadLog(dir);
   const io::RoverSetup setup = LoadRoverSetup(log, rover, a.camera);
