@@ -27,7 +27,9 @@ optikin_target_defaults(optikin_estimate)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 add_library(optikin_io STATIC io/camera_io.cc io/log.cc io/measurements_io.cc io/rover_io.cc io/states_io.cc io/text.cc
                               io/yaml_util.cc)
-target_link_libraries(optikin_io PUBLIC optikin_camera optikin_kinematics optikin_estimate
+# (io reads and writes the estimators' and detectors' result types, from their headers only: it
+# links neither, so the fuzz targets build without them.)
+target_link_libraries(optikin_io PUBLIC optikin_camera optikin_kinematics
                                  PRIVATE yaml-cpp nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 optikin_target_defaults(optikin_io)
 

@@ -14,11 +14,6 @@ using kinematics::JointType;
 using kinematics::Rigid3d;
 using measure::MeasurementType;
 
-double StateEstimate::sigma(int i) const {
-  const double v = covariance(i, i);
-  return v >= 0 ? std::sqrt(v) : std::nan("");
-}
-
 namespace {
 
 double WrapPi(double a) { return std::remainder(a, 2 * kPi); }

@@ -352,6 +352,8 @@ Camera ReadBasalt(const std::string& text, const std::string& file, const std::s
   } catch (const nlohmann::json::parse_error& e) {
     throw InputError(file, "byte " + std::to_string(e.byte),
                      std::string("not valid JSON: ") + e.what());
+  } catch (const nlohmann::json::exception& e) {  // e.g. a number too large for a double
+    throw InputError(file, "", std::string("not valid JSON: ") + e.what());
   }
   if (!j.is_object() || !j.contains("value0") || !j["value0"].is_object())
     throw InputError(file, "value0", "missing key `value0` (Basalt calibration.json)");
@@ -545,8 +547,9 @@ CameraFormat DetectCameraFormat(const std::string& text, const std::string& sour
   return DetectYaml(LoadYaml(text, source_name), source_name);
 }
 
-Camera ReadCameraFromString(const std::string& text, const std::string& source_name,
-                            const CameraReadOptions& options, CameraFormat* format_read) {
+namespace {
+Camera ReadCameraUnguarded(const std::string& text, const std::string& source_name,
+                           const CameraReadOptions& options, CameraFormat* format_read) {
   CameraFormat format = options.format;
   if (format == CameraFormat::kAuto) format = DetectNonYaml(text, source_name).value_or(format);
   if (format_read) *format_read = format;
@@ -568,6 +571,17 @@ Camera ReadCameraFromString(const std::string& text, const std::string& source_n
       break;
   }
   throw Error(ErrorCode::kInternal, "ReadCameraFromString: unhandled format");
+}
+}  // namespace
+
+Camera ReadCameraFromString(const std::string& text, const std::string& source_name,
+                            const CameraReadOptions& options, CameraFormat* format_read) {
+  try {
+    return internal::GuardYaml(
+        source_name, [&] { return ReadCameraUnguarded(text, source_name, options, format_read); });
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(source_name, "", std::string("unexpected JSON structure: ") + e.what());
+  }
 }
 
 Camera ReadCamera(const std::string& path, const CameraReadOptions& options,

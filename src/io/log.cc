@@ -52,6 +52,15 @@ std::vector<std::string> Lines(const std::string& text) {
   return lines;
 }
 
+// A text whose last line has no line end was cut short (a recorder that lost power mid-write):
+// its last line may hold half a number that still reads as one.
+bool LastLineCut(const std::string& text) { return !text.empty() && text.back() != '\n'; }
+
+std::string CutLineWarning(const std::string& file, std::size_t line) {
+  return file + ": line " + std::to_string(line) +
+         " has no line end: the file was cut short there; that line is ignored";
+}
+
 void CheckIncreasing(const std::string& file, int line, TimestampNs prev, TimestampNs t,
                      bool first) {
   if (first) return;
@@ -66,8 +75,9 @@ void CheckIncreasing(const std::string& file, int line, TimestampNs prev, Timest
 
 }  // namespace
 
-std::vector<CameraFrame> ReadCameraIndex(const std::string& path) {
-  const std::vector<std::string> lines = Lines(internal::ReadFile(path));
+std::vector<CameraFrame> ParseCameraIndex(const std::string& text, const std::string& path,
+                                          std::vector<std::string>* warnings) {
+  const std::vector<std::string> lines = Lines(text);
   if (lines.empty() || Trim(lines[0]).rfind("#", 0) != 0)
     throw InputError(path, "line 1", "expected the header `#timestamp [ns],filename`");
   const auto header = SplitCsv(lines[0]);
@@ -78,22 +88,35 @@ std::vector<CameraFrame> ReadCameraIndex(const std::string& path) {
   for (std::size_t i = 1; i < lines.size(); ++i) {
     const int ln = int(i + 1);
     if (Trim(lines[i]).empty()) continue;
-    const auto cells = SplitCsv(lines[i]);
-    if (cells.size() != 2)
-      throw InputError(
-          path, "line " + std::to_string(ln),
-          "expected 2 columns (timestamp, filename), got " + std::to_string(cells.size()));
-    CameraFrame f;
-    f.timestamp_ns = ParseTimestamp(path, ln, cells[0]);
-    f.filename = Trim(cells[1]);
-    if (f.filename.empty() || f.filename.find("..") != std::string::npos || f.filename[0] == '/')
-      throw InputError(path, "line " + std::to_string(ln),
-                       "expected a file name inside cam0/data/, got '" + f.filename + "'");
-    CheckIncreasing(path, ln, frames.empty() ? 0 : frames.back().timestamp_ns, f.timestamp_ns,
-                    frames.empty());
-    frames.push_back(f);
+    try {
+      const auto cells = SplitCsv(lines[i]);
+      if (cells.size() != 2)
+        throw InputError(
+            path, "line " + std::to_string(ln),
+            "expected 2 columns (timestamp, filename), got " + std::to_string(cells.size()));
+      CameraFrame f;
+      f.timestamp_ns = ParseTimestamp(path, ln, cells[0]);
+      f.filename = Trim(cells[1]);
+      if (f.filename.empty() || f.filename.find("..") != std::string::npos ||
+          f.filename[0] == '/' || f.filename.find('\0') != std::string::npos)
+        throw InputError(path, "line " + std::to_string(ln),
+                         "expected a file name inside cam0/data/, got '" + f.filename + "'");
+      CheckIncreasing(path, ln, frames.empty() ? 0 : frames.back().timestamp_ns, f.timestamp_ns,
+                      frames.empty());
+      frames.push_back(f);
+    } catch (const InputError&) {
+      // A last line cut short is no error: the frames before it are the log. (One that still
+      // reads is kept: its image file decides, and a cut name has none.)
+      if (i + 1 != lines.size() || !LastLineCut(text)) throw;
+      if (warnings) warnings->push_back(CutLineWarning(path, i + 1));
+    }
   }
   return frames;
+}
+
+std::vector<CameraFrame> ReadCameraIndex(const std::string& path,
+                                         std::vector<std::string>* warnings) {
+  return ParseCameraIndex(internal::ReadFile(path), path, warnings);
 }
 
 void WriteCameraIndex(const std::string& path, const std::vector<CameraFrame>& frames) {
@@ -102,8 +125,9 @@ void WriteCameraIndex(const std::string& path, const std::vector<CameraFrame>& f
   internal::WriteFileAtomic(path, s);
 }
 
-JointTable ReadJointTable(const std::string& path) {
-  const std::vector<std::string> lines = Lines(internal::ReadFile(path));
+JointTable ParseJointTable(const std::string& text, const std::string& path,
+                           std::vector<std::string>* warnings) {
+  const std::vector<std::string> lines = Lines(text);
   if (lines.empty() || Trim(lines[0]).rfind("#", 0) != 0)
     throw InputError(path, "line 1", "expected the header `#timestamp [ns],<joint>,...`");
   JointTable t;
@@ -120,6 +144,11 @@ JointTable ReadJointTable(const std::string& path) {
   for (std::size_t i = 1; i < lines.size(); ++i) {
     const int ln = int(i + 1);
     if (Trim(lines[i]).empty()) continue;
+    if (i + 1 == lines.size() && LastLineCut(text)) {
+      // Cut short: even a line that reads may end in half a number ("0.2" of "0.21").
+      if (warnings) warnings->push_back(CutLineWarning(path, i + 1));
+      break;
+    }
     const auto cells = SplitCsv(lines[i]);
     if (cells.size() != header.size())
       throw InputError(path, "line " + std::to_string(ln),
@@ -143,6 +172,10 @@ JointTable ReadJointTable(const std::string& path) {
   return t;
 }
 
+JointTable ReadJointTable(const std::string& path, std::vector<std::string>* warnings) {
+  return ParseJointTable(internal::ReadFile(path), path, warnings);
+}
+
 void WriteJointTable(const std::string& path, const JointTable& table) {
   std::string s = "#timestamp [ns]";
   for (const auto& j : table.joints) s += "," + j;
@@ -162,52 +195,65 @@ Log ReadLog(const std::string& dir) {
   log.dir = dir;
   const std::string index = dir + "/cam0/data.csv";
   if (!fs::exists(index)) throw InputError(index, "", "missing: a log needs cam0/data.csv");
-  log.frames = ReadCameraIndex(index);
+  log.frames = ReadCameraIndex(index, &log.warnings);
+  // A frame whose image is missing stays in the log: replaying it, it is skipped and reported
+  // (a recorder drops frames; the others are still worth estimating).
   std::vector<std::string> missing;
   for (std::size_t i = 0; i < log.frames.size(); ++i)
-    if (!fs::exists(log.ImagePath(i)))
-      missing.push_back(log.frames[i].filename + " (line " + std::to_string(i + 2) + ")");
+    if (!fs::exists(log.ImagePath(i))) {
+      log.frames[i].missing = true;
+      missing.push_back(log.frames[i].filename);
+    }
   if (!missing.empty()) {
     std::string list;
     for (std::size_t i = 0; i < std::min<std::size_t>(3, missing.size()); ++i)
       list += (i ? ", " : "") + missing[i];
-    throw InputError(index, "",
-                     std::to_string(missing.size()) + " image file(s) missing from cam0/data/: " +
-                         list + (missing.size() > 3 ? ", ..." : ""));
+    log.warnings.push_back(index + ": " + std::to_string(missing.size()) + " of " +
+                           std::to_string(log.frames.size()) +
+                           " image file(s) missing from cam0/data/ (" + list +
+                           (missing.size() > 3 ? ", ..." : "") + "): those frames are skipped");
   }
   if (fs::exists(dir + "/reference/data.csv"))
-    log.reference = ReadJointTable(dir + "/reference/data.csv");
+    log.reference = ReadJointTable(dir + "/reference/data.csv", &log.warnings);
   if (fs::exists(dir + "/reference/sensors.yaml"))
     log.reference_sigma = ReadReferenceSigma(dir + "/reference/sensors.yaml");
-  if (fs::exists(dir + "/truth/data.csv")) log.truth = ReadJointTable(dir + "/truth/data.csv");
+  if (fs::exists(dir + "/truth/data.csv"))
+    log.truth = ReadJointTable(dir + "/truth/data.csv", &log.warnings);
   if (fs::exists(dir + "/camera.yaml")) log.camera_file = dir + "/camera.yaml";
   if (fs::exists(dir + "/rover.yaml")) log.rover_file = dir + "/rover.yaml";
   return log;
 }
 
 std::map<std::string, double> ReadReferenceSigma(const std::string& path) {
-  const internal::YamlCtx ctx{path};
-  const YAML::Node root = internal::LoadYaml(internal::ReadFile(path), path);
-  const YAML::Node sensors = internal::Require(ctx, root, "", {"sensors"});
-  if (!sensors.IsMap())
-    throw InputError(path, internal::At("sensors", sensors),
-                     "expected a map of joint: {sigma: ...}");
-  std::map<std::string, double> out;
-  for (const auto& kv : sensors) {
-    const std::string joint = kv.first.as<std::string>();
-    const std::string key = "sensors." + joint;
-    if (!kv.second.IsMap())
-      throw InputError(path, internal::At(key, kv.second), "expected a map with `sigma`");
-    std::string found;
-    const YAML::Node s = internal::Require(ctx, kv.second, key, {"sigma"}, &found);
-    const double sigma = internal::AsDouble(ctx, s, found);
-    if (!(sigma > 0) || !std::isfinite(sigma))
-      throw InputError(
-          path, internal::At(found, s),
-          "expected a positive, finite standard deviation [rad or m], got " + s.as<std::string>());
-    out[joint] = sigma;
-  }
-  return out;
+  return ParseReferenceSigma(internal::ReadFile(path), path);
+}
+
+std::map<std::string, double> ParseReferenceSigma(const std::string& text,
+                                                  const std::string& path) {
+  return internal::GuardYaml(path, [&] {
+    const internal::YamlCtx ctx{path};
+    const YAML::Node root = internal::LoadYaml(text, path);
+    const YAML::Node sensors = internal::Require(ctx, root, "", {"sensors"});
+    if (!sensors.IsMap())
+      throw InputError(path, internal::At("sensors", sensors),
+                       "expected a map of joint: {sigma: ...}");
+    std::map<std::string, double> out;
+    for (const auto& kv : sensors) {
+      const std::string joint = internal::AsString(ctx, kv.first, "sensors");
+      const std::string key = "sensors." + joint;
+      if (!kv.second.IsMap())
+        throw InputError(path, internal::At(key, kv.second), "expected a map with `sigma`");
+      std::string found;
+      const YAML::Node s = internal::Require(ctx, kv.second, key, {"sigma"}, &found);
+      const double sigma = internal::AsDouble(ctx, s, found);
+      if (!(sigma > 0) || !std::isfinite(sigma))
+        throw InputError(path, internal::At(found, s),
+                         "expected a positive, finite standard deviation [rad or m], got " +
+                             s.as<std::string>());
+      out[joint] = sigma;
+    }
+    return out;
+  });
 }
 
 void WriteReferenceSensors(const std::string& path,
@@ -247,8 +293,11 @@ void WriteImage(const std::string& path, const Image& image) {
 
 Image ReadImage(const std::string& path) {
   const cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR);
-  if (bgr.empty())
-    throw IoError(path + ": cannot read the image (missing, corrupt or not an image)");
+  if (bgr.empty()) {
+    std::error_code ec;
+    if (!fs::exists(path, ec)) throw IoError(path + ": missing (no such image file)");
+    throw IoError(path + ": cannot read the image (corrupt, cut short or not an image)");
+  }
   Image im;
   im.width = bgr.cols;
   im.height = bgr.rows;

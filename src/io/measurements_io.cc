@@ -1,5 +1,7 @@
 #include "optikin/io/measurements_io.h"
 
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
@@ -55,24 +57,53 @@ void MeasurementsWriter::Close() {
   closed_ = true;
 }
 
-namespace {
-
-measure::FrameMeasurements ParseFrame(const std::string& path, int n, const std::string& line) {
+measure::FrameMeasurements ParseMeasurementsLine(const std::string& line, const std::string& path,
+                                                 int n) {
+  const std::string at = "line " + std::to_string(n);
+  auto number = [&](const json& x, const std::string& key) {
+    if (!x.is_number())
+      throw InputError(path, at + ": " + key, "expected a number, got " + x.dump());
+    const double v = x.get<double>();
+    if (!std::isfinite(v)) throw InputError(path, at + ": " + key, "expected a finite number");
+    return v;
+  };
   auto vec = [&](const json& j, const char* key, int size) {
     const json& a = j.at(key);
     if (!a.is_array() || int(a.size()) != size)
-      throw InputError(path, "line " + std::to_string(n) + ": " + key,
+      throw InputError(path, at + ": " + key,
                        "expected an array of " + std::to_string(size) + " numbers");
     std::vector<double> v;
-    for (const json& x : a) v.push_back(x.get<double>());
+    for (const json& x : a) v.push_back(number(x, key));
     return v;
+  };
+  auto bearing = [&](const json& j, const char* key) {
+    const auto b = vec(j, key, 3);
+    const Vec3d v(b[0], b[1], b[2]);
+    // A unit vector as written; anything far from one is not a bearing (a pixel, a typo).
+    if (!(std::abs(v.norm() - 1.0) < 1e-3))
+      throw InputError(path, at + ": " + key,
+                       "expected a unit vector, got one of length " + std::to_string(v.norm()));
+    return Vec3d(v.normalized());
   };
   try {
     const json j = json::parse(line);
+    if (!j.is_object()) throw InputError(path, at, "expected a frame object, got " + j.dump());
     measure::FrameMeasurements f;
-    f.timestamp_ns = j.at("timestamp_ns").get<TimestampNs>();
-    f.prev_timestamp_ns = j.value("prev_timestamp_ns", TimestampNs(0));
-    for (const json& e : j.at("measurements")) {
+    auto stamp = [&](const char* key) {
+      const json& x = j.at(key);
+      if (!x.is_number_integer() ||
+          (x.is_number_unsigned() && x.get<std::uint64_t>() > std::uint64_t(INT64_MAX)))
+        throw InputError(path, at + ": " + key,
+                         "expected a time stamp in integer nanoseconds, got " + x.dump());
+      return x.get<TimestampNs>();
+    };
+    f.timestamp_ns = stamp("timestamp_ns");
+    f.prev_timestamp_ns = j.contains("prev_timestamp_ns") ? stamp("prev_timestamp_ns") : 0;
+    const json& list = j.at("measurements");
+    if (!list.is_array()) throw InputError(path, at + ": measurements", "expected an array");
+    for (const json& e : list) {
+      if (!e.is_object())
+        throw InputError(path, at + ": measurements", "expected measurement objects");
       measure::Measurement m;
       const std::string type = e.at("type").get<std::string>();
       bool known = false;
@@ -84,34 +115,41 @@ measure::FrameMeasurements ParseFrame(const std::string& path, int n, const std:
         }
       if (!known)
         throw InputError(
-            path, "line " + std::to_string(n) + ": type",
+            path, at + ": type",
             "expected tag_corner, colour_marker, correction_marker or flow, got '" + type + "'");
       m.link_name = e.at("link").get<std::string>();
       m.id = e.at("id").get<std::string>();
-      const auto p = vec(e, "pixel", 2), b = vec(e, "bearing", 3), c = vec(e, "cov_tangent", 4);
+      const auto p = vec(e, "pixel", 2), c = vec(e, "cov_tangent", 4);
       m.pixel = Vec2d(p[0], p[1]);
-      m.obs.bearing = Vec3d(b[0], b[1], b[2]);
+      m.obs.bearing = bearing(e, "bearing");
       m.obs.tangent_basis = camera::TangentBasis(m.obs.bearing);
       m.obs.cov_tangent << c[0], c[1], c[2], c[3];
+      // Symmetric and positive definite, or it cannot whiten a residual.
+      const double det = c[0] * c[3] - c[1] * c[2];
+      if (!(c[0] > 0 && c[3] > 0 && det > 0) ||
+          std::abs(c[1] - c[2]) > 1e-9 * (std::abs(c[1]) + std::abs(c[2]) + c[0] + c[3]))
+        throw InputError(path, at + ": cov_tangent",
+                         "expected a symmetric positive-definite 2x2 covariance");
       if (e.contains("pixel_prev")) {
-        const auto pp = vec(e, "pixel_prev", 2), bp = vec(e, "bearing_prev", 3);
+        const auto pp = vec(e, "pixel_prev", 2);
         m.pixel_prev = Vec2d(pp[0], pp[1]);
-        m.bearing_prev = Vec3d(bp[0], bp[1], bp[2]);
+        m.bearing_prev = bearing(e, "bearing_prev");
       }
       if (e.contains("wheel_angle")) {
-        m.wheel_angle = e.at("wheel_angle").get<double>();
-        m.wheel_angle_sigma = e.value("wheel_angle_sigma", 0.0);
+        m.wheel_angle = number(e.at("wheel_angle"), "wheel_angle");
+        m.wheel_angle_sigma = e.contains("wheel_angle_sigma")
+                                  ? number(e.at("wheel_angle_sigma"), "wheel_angle_sigma")
+                                  : 0.0;
+        if (m.wheel_angle_sigma < 0)
+          throw InputError(path, at + ": wheel_angle_sigma", "expected a standard deviation >= 0");
       }
       f.measurements.push_back(std::move(m));
     }
     return f;
   } catch (const json::exception& e) {
-    throw InputError(path, "line " + std::to_string(n),
-                     std::string("expected a frame object: ") + e.what());
+    throw InputError(path, at, std::string("expected a frame object: ") + e.what());
   }
 }
-
-}  // namespace
 
 MeasurementsReader::MeasurementsReader(const std::string& path) : path_(path), in_(path) {
   if (!in_) throw IoError("cannot read " + path);
@@ -122,7 +160,16 @@ bool MeasurementsReader::Next(measure::FrameMeasurements* frame) {
   while (std::getline(in_, line)) {
     ++line_;
     if (line.empty()) continue;
-    *frame = ParseFrame(path_, line_, line);
+    try {
+      *frame = ParseMeasurementsLine(line, path_, line_);
+    } catch (const InputError&) {
+      // A last line without its line end was cut short (a run killed mid-write, a .partial
+      // file): the frames before it stand.
+      if (!in_.eof()) throw;
+      warnings_.push_back(path_ + ": line " + std::to_string(line_) +
+                          " has no line end: the file was cut short there; that line is ignored");
+      return false;
+    }
     return true;
   }
   return false;

@@ -200,8 +200,9 @@ kinematics::Joint ReadJoint(const YamlCtx& ctx, const YAML::Node& n, const std::
 
 }  // namespace
 
-RoverModel ReadRoverFromString(const std::string& text, const std::string& source_name,
-                               const std::string& base_dir) {
+namespace {
+RoverModel ReadRoverUnguarded(const std::string& text, const std::string& source_name,
+                              const std::string& base_dir) {
   const YamlCtx ctx{source_name};
   const YAML::Node root = internal::LoadYaml(text, source_name);
   OnlyKeys(ctx, root, "", {"name", "camera", "cam_from_mount", "state", "links", "joints"});
@@ -232,6 +233,13 @@ RoverModel ReadRoverFromString(const std::string& text, const std::string& sourc
   const std::string problem = rover.Finalize();
   if (!problem.empty()) throw InputError(source_name, "", problem);
   return rover;
+}
+}  // namespace
+
+RoverModel ReadRoverFromString(const std::string& text, const std::string& source_name,
+                               const std::string& base_dir) {
+  return internal::GuardYaml(source_name,
+                             [&] { return ReadRoverUnguarded(text, source_name, base_dir); });
 }
 
 RoverModel ReadRover(const std::string& path) {

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "optikin/core/error.h"
+#include "text.h"
 
 namespace optikin::io {
 
@@ -128,8 +129,16 @@ void StatesWriter::Close() {
 }
 
 StatesTable ReadStates(const std::string& path) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError("cannot read " + path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw IoError(path + ": read failed");
+  return ParseStates(text.str(), path);
+}
+
+StatesTable ParseStates(const std::string& text, const std::string& path) {
+  std::istringstream in(text);
   StatesTable t;
   std::string line;
   if (!std::getline(in, line) || line.rfind("#timestamp [ns]", 0) != 0)
@@ -161,26 +170,20 @@ StatesTable ReadStates(const std::string& path) {
       throw InputError(path, "line " + std::to_string(n),
                        "expected " + std::to_string(header.size()) + " columns, got " +
                            std::to_string(cells.size()));
-    try {
-      t.timestamps_ns.push_back(std::stoll(cells[0]));
-    } catch (const std::exception&) {
+    const std::string& ts = cells[0];
+    if (ts.empty() || ts.size() > 19 || ts.find_first_not_of("0123456789") != std::string::npos)
       throw InputError(path, "line " + std::to_string(n) + ": #timestamp [ns]",
-                       "expected an integer time stamp, got '" + cells[0] + "'");
-    }
+                       "expected a time stamp in integer nanoseconds, got '" + ts + "'");
+    t.timestamps_ns.push_back(std::stoll(ts));
     std::vector<double> v, s;
     for (std::size_t j = 0; j < t.joints.size(); ++j) {
       for (int k = 0; k < 2; ++k) {
         const std::string& x = cells[1 + 2 * j + std::size_t(k)];
         double d = std::nan("");
-        if (!x.empty()) {
-          try {
-            d = std::stod(x);
-          } catch (const std::exception&) {
-            throw InputError(
-                path, "line " + std::to_string(n) + ": " + header[1 + 2 * j + std::size_t(k)],
-                "expected a number or an empty cell, got '" + x + "'");
-          }
-        }
+        if (!x.empty() && !internal::ParseFiniteDouble(x, &d))
+          throw InputError(path,
+                           "line " + std::to_string(n) + ": " + header[1 + 2 * j + std::size_t(k)],
+                           "expected a finite number or an empty cell, got '" + x + "'");
         (k == 0 ? v : s).push_back(d);
       }
     }

@@ -9,11 +9,26 @@
 #include <string>
 #include <vector>
 
+#include "optikin/core/error.h"
+
 namespace optikin::io::internal {
 
 struct YamlCtx {
   std::string file;
 };
+
+// Runs a reader over a parsed YAML tree: a yaml-cpp exception escaping it (a lookup the reader
+// did not guard, such as a map where it expected a scalar) becomes an InputError naming the file
+// and the line, never a crash or an "internal error".
+template <typename F>
+auto GuardYaml(const std::string& file, F&& read) -> decltype(read()) {
+  try {
+    return read();
+  } catch (const YAML::Exception& e) {
+    throw InputError(file, e.mark.is_null() ? "" : "line " + std::to_string(e.mark.line + 1),
+                     "unexpected YAML structure: " + e.msg);
+  }
+}
 
 // Parses YAML text whose top level must be a map. Accepts OpenCV's `%YAML:1.0` directive.
 YAML::Node LoadYaml(const std::string& text, const std::string& file);

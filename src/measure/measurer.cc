@@ -20,20 +20,6 @@ namespace optikin::measure {
 
 using kinematics::Rigid3d;
 
-const char* TypeName(MeasurementType type) {
-  switch (type) {
-    case MeasurementType::kTagCorner:
-      return "tag_corner";
-    case MeasurementType::kColourMarker:
-      return "colour_marker";
-    case MeasurementType::kCorrectionMarker:
-      return "correction_marker";
-    case MeasurementType::kFlow:
-      return "flow";
-  }
-  return "?";
-}
-
 namespace {
 
 using Clock = std::chrono::steady_clock;

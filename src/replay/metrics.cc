@@ -195,7 +195,7 @@ void WriteErrors(const std::string& path, const std::vector<TimestampNs>& t,
     }
     if (!out.flush()) throw IoError("cannot write " + partial);
   }
-  std::rename(partial.c_str(), path.c_str());
+  if (std::rename(partial.c_str(), path.c_str()) != 0) throw IoError("cannot write " + path);
 }
 
 namespace {
@@ -234,6 +234,11 @@ void WriteMetricsJson(const std::string& path, const Report& r) {
   j["frames_processed"] = r.frames_processed;
   j["frames_skipped"] = r.frames_skipped;
   j["interrupted"] = r.interrupted;
+  nlohmann::json skipped = nlohmann::json::array();
+  for (const auto& [t, why] : r.skipped_frames)
+    skipped.push_back({{"timestamp_ns", t}, {"reason", why}});
+  j["skipped_frames"] = skipped;
+  j["warnings"] = r.warnings;
   nlohmann::json& sig = j["reference_sigma"] = nlohmann::json::object();
   for (std::size_t k = 0; k < r.joints.size(); ++k)
     if (k < r.reference_sigma.size() && r.reference_sigma[k] > 0)
@@ -251,7 +256,7 @@ void WriteMetricsJson(const std::string& path, const Report& r) {
     out << j.dump(2) << '\n';
     if (!out.flush()) throw IoError("cannot write " + partial);
   }
-  std::rename(partial.c_str(), path.c_str());
+  if (std::rename(partial.c_str(), path.c_str()) != 0) throw IoError("cannot write " + path);
 }
 
 namespace {

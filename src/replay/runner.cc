@@ -70,6 +70,7 @@ RunResult RunLog(const io::Log& log, const io::RoverSetup& setup, const RunOptio
       r = pipeline.Process(frame);
       if (!r.skipped.empty()) {
         ++result.skipped;
+        result.skipped_frames.push_back({t, r.skipped});
         if (o.skipped) o.skipped(t, r.skipped);
       } else if (measurements_out) {
         measurements_out->Append(r.measurements);
@@ -104,6 +105,9 @@ Report NewReport(const io::Log& log, const RunResult& run, const std::string& re
   r.frames = int(run.frames);
   r.frames_processed = int(run.processed);
   r.frames_skipped = run.skipped;
+  for (const SkippedFrame& f : run.skipped_frames)
+    r.skipped_frames.push_back({f.timestamp_ns, f.reason});
+  r.warnings = log.warnings;
   r.interrupted = run.interrupted;
   if (log.frames.size() > 1)
     r.duration_s = 1e-9 * double(log.frames.back().timestamp_ns - log.frames.front().timestamp_ns);

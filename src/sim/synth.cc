@@ -211,8 +211,34 @@ SynthResult Synthesize(const std::string& nominal_rover_file, const SynthOptions
   if (!(o.frame_drop_probability >= 0 && o.frame_drop_probability < 1))
     throw UsageError("--frame-drop must lie in [0, 1)");
   TrajectoryOptions topt = PresetOptions(o.preset, o.seed);
+  // NaN passes no comparison: each test is written so that it fails for NaN too.
+  if (!(o.render.noise_sigma >= 0 && o.render.noise_sigma <= 100))
+    throw UsageError("--noise must lie in [0, 100] (8-bit digital numbers)");
+  if (o.render.supersampling < 1 || o.render.supersampling > 16)
+    throw UsageError("--supersampling must lie in [1, 16]");
+  if (!(o.exposure_time_s >= 0 && o.exposure_time_s <= 1))
+    throw UsageError("--exposure-time must lie in [0, 1] s");
+  if (!(o.lighting_variation >= 0 && o.lighting_variation < 1))
+    throw UsageError("--lighting-variation must lie in [0, 1)");
+  if (o.threads < 1 || o.threads > 256) throw UsageError("--threads must lie in [1, 256]");
+  if (o.width && (*o.width < 16 || *o.width > 16384))
+    throw UsageError("--width must lie in [16, 16384] px");
+  if (o.height && (*o.height < 16 || *o.height > 16384))
+    throw UsageError("--height must lie in [16, 16384] px");
+  if (o.perturbation) {
+    const Perturbation& p = *o.perturbation;
+    if (!p.cam_rotation_deg.allFinite() || !(p.cam_rotation_deg.cwiseAbs().maxCoeff() <= 90))
+      throw UsageError("--perturb-cam-rot-deg: expected three finite angles within 90 deg");
+    if (!p.cam_translation_mm.allFinite() || !(p.cam_translation_mm.cwiseAbs().maxCoeff() <= 1000))
+      throw UsageError("--perturb-cam-trans-mm: expected three finite offsets within 1000 mm");
+    if (!(std::abs(p.steer_offset_deg) <= 90))
+      throw UsageError("--perturb-steer-deg: expected a finite angle within 90 deg");
+    if (!(std::abs(p.roll_offset_deg) <= 90))
+      throw UsageError("--perturb-roll-deg: expected a finite angle within 90 deg");
+  }
   if (o.duration_s) {
-    if (!(*o.duration_s > 0)) throw UsageError("--duration must be positive");
+    if (!(*o.duration_s > 0 && *o.duration_s <= 24 * 3600))
+      throw UsageError("--duration must lie in (0, 86400] s");
     topt.duration_s = *o.duration_s;
   }
   io::RoverSetup nominal = io::ReadRoverSetup(nominal_rover_file);

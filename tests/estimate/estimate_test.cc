@@ -589,7 +589,7 @@ TEST(StatesIo, WritesAndReadsBackAndNamesABadCell) {
     io::ReadStates(dir + "/bad.csv");
     ADD_FAILURE() << "no error";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("line 2: a: expected a number"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("line 2: a: expected a finite number"), std::string::npos)
         << e.what();
   }
 }

@@ -80,14 +80,67 @@ void ExpectInputError(const std::function<void()>& f, std::initializer_list<cons
   }
 }
 
+TEST_F(LogTest, MissingImagesAreMarkedAndNamedNotAnError) {
+  Images({"1.png", "2.png"});
+  Write("cam0/data.csv", "#timestamp [ns],filename\n1,1.png\n2,2.png\n3,3.png\n4,4.png\n");
+  const Log log = ReadLog(dir_);
+  ASSERT_EQ(log.frames.size(), 4u);
+  EXPECT_FALSE(log.frames[0].missing);
+  EXPECT_FALSE(log.frames[1].missing);
+  EXPECT_TRUE(log.frames[2].missing);
+  EXPECT_TRUE(log.frames[3].missing);
+  ASSERT_EQ(log.warnings.size(), 1u);
+  EXPECT_NE(log.warnings[0].find("2 of 4 image file(s) missing"), std::string::npos)
+      << log.warnings[0];
+  EXPECT_NE(log.warnings[0].find("3.png, 4.png"), std::string::npos) << log.warnings[0];
+  try {
+    ReadImage(log.ImagePath(2));
+    FAIL() << "no error";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("missing"), std::string::npos) << e.what();
+  }
+  Write("cam0/data/2.png", "\x89PNG\r\n\x1a\n cut");
+  try {
+    ReadImage(log.ImagePath(1));
+    FAIL() << "no error";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot read the image (corrupt"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST_F(LogTest, ATableCutShortLosesItsLastLineWithAWarning) {
+  Images({"1.png", "2.png"});
+  // The camera index cut in the middle of a time stamp: that line does not read and is dropped.
+  Write("cam0/data.csv", "#timestamp [ns],filename\n1,1.png\n2,2.png\n30");
+  // The reference cut in the middle of a number that still reads ("0.2" of "0.25").
+  Write("reference/data.csv", "#timestamp [ns],front_steer\n1,0.1\n2,0.15\n3,0.2");
+  const Log log = ReadLog(dir_);
+  EXPECT_EQ(log.frames.size(), 2u);
+  ASSERT_TRUE(log.reference);
+  EXPECT_EQ(log.reference->rows.size(), 2u);
+  ASSERT_EQ(log.warnings.size(), 2u);
+  EXPECT_NE(log.warnings[0].find("cam0/data.csv: line 4 has no line end"), std::string::npos)
+      << log.warnings[0];
+  EXPECT_NE(log.warnings[1].find("reference/data.csv: line 4 has no line end"), std::string::npos)
+      << log.warnings[1];
+  // A cut index line that still reads is kept (its image file decides): here 3.png is missing.
+  Write("cam0/data.csv", "#timestamp [ns],filename\n1,1.png\n2,2.png\n3,3.p");
+  const Log cut = ReadLog(dir_);
+  ASSERT_EQ(cut.frames.size(), 3u);
+  EXPECT_TRUE(cut.frames[2].missing);
+  // Only the last line: a short line inside the file is still an error.
+  Write("reference/data.csv", "#timestamp [ns],front_steer,wheel_fl\n5,0.1\n6,0.1,0.2");
+  ExpectInputError([&] { ReadLog(dir_); },
+                   {"reference/data.csv", "line 2", "expected 3 columns, got 2"});
+}
+
 TEST_F(LogTest, MalformedLogsNameTheProblem) {
   Images({"1.png", "2.png"});
   Write("cam0/data.csv", "#timestamp [ns],filename\n1,1.png\n1,2.png\n");
   ExpectInputError([&] { ReadLog(dir_); }, {"cam0/data.csv", "line 3", "duplicate time stamp 1"});
   Write("cam0/data.csv", "#timestamp [ns],filename\n2,2.png\n1,1.png\n");
   ExpectInputError([&] { ReadLog(dir_); }, {"line 3", "time stamps must increase"});
-  Write("cam0/data.csv", "#timestamp [ns],filename\n1,1.png\n2,2.png\n3,3.png\n");
-  ExpectInputError([&] { ReadLog(dir_); }, {"1 image file(s) missing", "3.png (line 4)"});
   Write("cam0/data.csv", "#timestamp [ns],filename\n1\n");
   ExpectInputError([&] { ReadLog(dir_); }, {"line 2", "expected 2 columns"});
   Write("cam0/data.csv", "timestamp,filename\n1,1.png\n");

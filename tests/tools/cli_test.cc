@@ -86,6 +86,18 @@ TEST(Cli, SynthWritesALogAndRefusesToOverwriteIt) {
   r = RunOptikin("synth --preset dataset9 --out " + out.string() + "_x");
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_NE(r.out.find("unknown preset"), std::string::npos) << r.out;
+  // Numbers that make no sense are refused before anything is written, NaN and inf included.
+  for (const char* bad :
+       {"--noise nan", "--noise -1", "--exposure-time inf", "--lighting-variation nan",
+        "--perturb-steer-deg nan", "--perturb-cam-rot-deg 1 nan 0",
+        "--perturb-cam-trans-mm 0 0 inf", "--duration nan", "--duration -1", "--fps inf",
+        "--width -5", "--supersampling 0", "--threads 0", "--frame-drop nan"}) {
+    r = RunOptikin("synth --preset short --out " + out.string() + "_bad " + bad);
+    EXPECT_EQ(r.code, 2) << bad << ": " << r.out;
+    EXPECT_FALSE(std::filesystem::exists(out.string() + "_bad")) << bad;
+  }
+  r = RunOptikin("calibrate /nonexistent --out /tmp/never.yaml --frames -3");
+  EXPECT_EQ(r.code, 2) << r.out;
   std::filesystem::remove_all(out);
 }
 
@@ -184,6 +196,16 @@ TEST(Cli, EstimateWritesOneRowPerFrameForBothMethods) {
   EXPECT_EQ(again.status[3], "no_measurements");
   EXPECT_TRUE(std::isnan(again.values[3][0]));
   EXPECT_TRUE(std::isfinite(again.values[4][0]));
+  // A second run into the same folder: nothing of the first one's is left to mix with it.
+  r = RunOptikin("estimate " + log.string() + " --out " + (out / "again").string() +
+                 " --method both");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(out / "again" / "states_sequential.csv"));
+  r = RunOptikin("estimate " + log.string() + " --out " + (out / "again").string() +
+                 " --method joint");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(out / "again" / "states_sequential.csv"));
+  EXPECT_FALSE(std::filesystem::exists(out / "again" / "covariance_sequential.jsonl"));
   r = RunOptikin("estimate " + log.string() + " --out " + out.string() + " --method guess");
   EXPECT_EQ(r.code, 2) << r.out;
   r = RunOptikin("estimate " + log.string() + " --out " + out.string() + " --use tags,lasers");
@@ -324,6 +346,118 @@ TEST(Cli, ReplayStopsCleanlyOnCtrlCAndKeepsWhatItComputed) {
   const auto states = io::ReadStates((out / "joint" / "states.csv").string());
   EXPECT_EQ(int(states.timestamps_ns.size()), processed);
   EXPECT_FALSE(std::filesystem::exists(partial));
+}
+
+// The camera index's lines after the header: (time stamp, file name).
+std::vector<std::pair<std::string, std::string>> IndexRows(const std::filesystem::path& log) {
+  std::ifstream in(log / "cam0" / "data.csv");
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::pair<std::string, std::string>> rows;
+  while (std::getline(in, line))
+    rows.emplace_back(line.substr(0, line.find(',')), line.substr(line.find(',') + 1));
+  return rows;
+}
+
+TEST(Cli, ReplayOfADamagedLogSkipsAndReportsExactlyTheDamagedFrames) {
+  const RenderedLog rendered("damaged",
+                             "--preset short --duration 2.0 --fps 5 --width 320 --height 256");
+  ASSERT_EQ(rendered.synth.code, 0) << rendered.synth.out;
+  const auto& log = rendered.log;
+  const auto& out = rendered.out;
+  const auto rows = IndexRows(log);
+  ASSERT_EQ(rows.size(), 10u);
+  // Frame 3's image deleted, frame 6's cut to half, the reference cut in the middle of a line.
+  std::filesystem::remove(log / "cam0" / "data" / rows[3].second);
+  const auto cut = log / "cam0" / "data" / rows[6].second;
+  std::filesystem::resize_file(cut, std::filesystem::file_size(cut) / 2);
+  const auto ref = log / "reference" / "data.csv";
+  std::filesystem::resize_file(ref, std::filesystem::file_size(ref) - 7);
+  Result r = RunOptikin("replay " + log.string() + " --out " + out.string() +
+                        " --methods joint,sequential --no-plots");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("warning: " + ref.string()), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("no line end"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("1 of 10 image file(s) missing"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("2 frame(s) could not be read or measured (1 missing, 1 unreadable"),
+            std::string::npos)
+      << r.out;
+  const nlohmann::json m = ReadJson(out / "metrics.json");
+  EXPECT_EQ(m["frames"], 10);
+  EXPECT_EQ(m["frames_processed"], 10);
+  EXPECT_EQ(m["frames_skipped"], 2);
+  ASSERT_EQ(m["skipped_frames"].size(), 2u);
+  EXPECT_EQ(std::to_string(m["skipped_frames"][0]["timestamp_ns"].get<long long>()), rows[3].first);
+  EXPECT_NE(m["skipped_frames"][0]["reason"].get<std::string>().find("missing"), std::string::npos);
+  EXPECT_EQ(std::to_string(m["skipped_frames"][1]["timestamp_ns"].get<long long>()), rows[6].first);
+  EXPECT_NE(m["skipped_frames"][1]["reason"].get<std::string>().find("cannot read the image"),
+            std::string::npos);
+  EXPECT_EQ(m["warnings"].size(), 2u);
+  for (const char* method : {"joint", "sequential"}) {
+    EXPECT_EQ(m["methods"][method]["frames_estimated"], 8) << method;
+    const auto states = io::ReadStates((out / method / "states.csv").string());
+    ASSERT_EQ(states.timestamps_ns.size(), 10u);
+    for (std::size_t i = 0; i < 10; ++i) {
+      const bool damaged = i == 3 || i == 6;
+      EXPECT_EQ(states.status[i] == "failed", damaged) << method << " row " << i;
+      EXPECT_EQ(std::isfinite(states.values[i][0]), !damaged) << method << " row " << i;
+    }
+  }
+}
+
+TEST(Cli, AKilledOrFullDiskReplayLeavesPartialFilesNeverCompleteLookingOnes) {
+  const RenderedLog rendered("killed",
+                             "--preset short --duration 1.0 --fps 5 --width 320 --height 256");
+  ASSERT_EQ(rendered.synth.code, 0) << rendered.synth.out;
+  const auto& log = rendered.log;
+  const auto& out = rendered.out;
+  {
+    const auto rows = IndexRows(log);
+    std::ofstream index(log / "cam0" / "data.csv");
+    index << "#timestamp [ns],filename\n";
+    for (int k = 0; k < 2000; ++k)
+      index << k * 200'000'000LL << ',' << rows[std::size_t(k) % rows.size()].second << '\n';
+  }
+  // Killed (SIGKILL: no chance to tidy up): only .partial files, no states.csv.
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const int devnull = open("/dev/null", O_WRONLY);
+    dup2(devnull, STDOUT_FILENO);
+    dup2(devnull, STDERR_FILENO);
+    const std::string l = log.string(), o = out.string();
+    execl(OPTIKIN_BINARY, OPTIKIN_BINARY, "replay", l.c_str(), "--out", o.c_str(), "--no-plots",
+          "--methods", "joint", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  const auto partial = out / "joint" / "states.csv.partial";
+  for (int i = 0; i < 1200 &&
+                  !(std::filesystem::exists(partial) && std::filesystem::file_size(partial) > 2000);
+       ++i)
+    usleep(50'000);
+  kill(pid, SIGKILL);
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  EXPECT_TRUE(std::filesystem::exists(partial));
+  EXPECT_FALSE(std::filesystem::exists(out / "joint" / "states.csv"));
+  EXPECT_FALSE(std::filesystem::exists(out / "metrics.json"));
+  // The disk full after a few kB (a file size limit: writes fail with EFBIG): exit 5, the
+  // message names the file, and again nothing that looks complete.
+  const std::string cmd = "bash -c \"trap '' XFSZ; ulimit -f 16; exec " +
+                          std::string(OPTIKIN_BINARY) + " replay " + log.string() + " --out " +
+                          out.string() + " --no-plots --methods joint\" 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string text;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) text.append(buf.data(), n);
+  const int full = pclose(p);
+  ASSERT_TRUE(WIFEXITED(full)) << text;
+  EXPECT_EQ(WEXITSTATUS(full), 5) << text;
+  EXPECT_NE(text.find("cannot write"), std::string::npos) << text;
+  EXPECT_NE(text.find("disk full?"), std::string::npos) << text;
+  EXPECT_FALSE(std::filesystem::exists(out / "joint" / "states.csv"));
+  EXPECT_FALSE(std::filesystem::exists(out / "metrics.json"));
 }
 
 TEST(Cli, BenchPrintsTheStagesAsOneJsonObject) {

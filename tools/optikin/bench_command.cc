@@ -120,7 +120,7 @@ void RunBench(const BenchArgs& a) {
     if (a.json) quiet.emplace();
     EnsureSampleLog(rover, synth, dir, false);
   }
-  io::Log log = io::ReadLog(dir);
+  io::Log log = ReadLogWarning(dir);
   const io::RoverSetup setup = LoadRoverSetup(log, rover, a.camera);
   if (log.frames.size() > std::size_t(a.frames)) log.frames.resize(std::size_t(a.frames));
   const std::size_t n = log.frames.size();

@@ -78,10 +78,18 @@ std::map<std::string, double> TruthValues(const kinematics::RoverModel& nominal,
   return v;
 }
 
-void WriteReportText(const std::string& path, const std::string& text) {
-  std::ofstream f(path);
-  f << text;
-  if (!f) throw IoError("cannot write " + path);
+// Written whole or not at all: into PATH.partial, renamed into place.
+void WriteWhole(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".partial";
+  {
+    std::ofstream f(tmp);
+    f << text;
+    f.close();
+    if (!f) throw IoError("cannot write " + tmp + " (disk full?)");
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) throw IoError("cannot write " + path + ": " + ec.message());
 }
 
 // The frames of `sub`, measured (or read from --measurements) and bound to the rover; each
@@ -200,7 +208,7 @@ std::vector<calibrate::CalibrationFrame> MeasureFrames(const CalibrateArgs& a, c
 }
 
 void RunCalibrate(const CalibrateArgs& a) {
-  io::Log log = io::ReadLog(a.log);
+  io::Log log = ReadLogWarning(a.log);
   const io::RoverSetup setup = LoadRoverSetup(log, a.rover, a.camera);
   const kinematics::RoverModel& rover = setup.rover;
   if (a.frames < 1) throw UsageError("--frames must be at least 1");
@@ -296,13 +304,10 @@ void RunCalibrate(const CalibrateArgs& a) {
                        std::to_string(res.frames_used) +
                        " frames); report: " + fs::path(a.out).filename().string() +
                        ".report.txt\n" + io::WriteRoverToString(res.rover, camera_rel);
-    const std::string tmp = a.out + ".partial";
-    std::ofstream f(tmp);
-    f << text;
-    f.close();
-    if (!f) throw IoError("cannot write " + tmp);
-    fs::rename(tmp, a.out, ec);
-    if (ec) throw IoError("cannot write " + a.out + ": " + ec.message());
+    // An earlier run's report must not sit beside this run's rover file, even for a moment.
+    fs::remove(a.out + ".report.json", ec);
+    fs::remove(a.out + ".report.txt", ec);
+    WriteWhole(a.out, text);
   }
 
   // The report.
@@ -391,10 +396,8 @@ void RunCalibrate(const CalibrateArgs& a) {
   }
   text +=
       "\nwrote " + a.out + " (rover file), " + a.out + ".report.json, " + a.out + ".report.txt\n";
-  std::ofstream jf(a.out + ".report.json");
-  jf << j.dump(2) << "\n";
-  if (!jf) throw IoError("cannot write " + a.out + ".report.json");
-  WriteReportText(a.out + ".report.txt", text);
+  WriteWhole(a.out + ".report.json", j.dump(2) + "\n");
+  WriteWhole(a.out + ".report.txt", text);
   std::fputs(text.c_str(), stdout);
   std::fflush(stdout);
 }
@@ -418,6 +421,7 @@ void RegisterCalibrateCommand(CLI::App& app) {
   c->add_option("--save-measurements", a->save_measurements,
                 "Also keep what was measured in this file (for --measurements next time)");
   c->add_option("--frames", a->frames, "Use at most this many frames, spread over the log")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   c->add_option("--offsets", a->offsets,
                 "Joints whose zero offsets to estimate, comma-separated (default: all but wheels)")

@@ -27,6 +27,10 @@ void RegisterBenchCommand(CLI::App& app);
 void EnsureSampleLog(const std::string& rover, const sim::SynthOptions& synth,
                      const std::string& dir, bool rerender);
 
+// io::ReadLog, and what it let pass (missing images, a table cut short) printed on stderr as
+// `optikin: warning: ...`.
+io::Log ReadLogWarning(const std::string& dir);
+
 // The rover (and its camera) a command works with on `log`: `rover_file` or else the log's
 // rover.yaml (a usage error when neither is there), its camera replaced by `camera_file` or else
 // by the log's camera.yaml.

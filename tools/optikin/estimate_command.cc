@@ -57,9 +57,19 @@ void SummariseAgainstTruth(const io::Log& log, const kinematics::RoverModel& rov
 }
 
 void Run(const EstimateArgs& a) {
-  const io::Log log = io::ReadLog(a.log);
+  const io::Log log = ReadLogWarning(a.log);
   const io::RoverSetup setup = LoadRoverSetup(log, a.rover, a.camera);
   fs::create_directories(a.out);
+  // A second run into the same folder replaces the first one's results whole (a run of `both`
+  // before one of `joint` would leave a stale states_sequential.csv beside the new states.csv).
+  // Only the files an estimate writes are removed.
+  std::error_code ec;
+  for (const char* f : {"states", "states_sequential", "covariance", "covariance_sequential"})
+    for (const char* ext : {".csv", ".jsonl"})
+      for (const char* partial : {"", ".partial"}) fs::remove(a.out + "/" + f + ext + partial, ec);
+  for (const char* f : {"measurements.jsonl", "measurements.jsonl.partial", "truth_summary.json",
+                        "truth_summary.json.partial"})
+    fs::remove(a.out + "/" + f, ec);
 
   replay::RunOptions o;
   auto add = [&](const std::string& name, const std::string& suffix) {

@@ -39,7 +39,7 @@ void DrawCross(Image* im, const Vec2d& uv, const std::array<std::uint8_t, 3>& rg
 }
 
 void Run(const MeasureArgs& a) {
-  const io::Log log = io::ReadLog(a.log);
+  const io::Log log = ReadLogWarning(a.log);
   const io::RoverSetup setup = LoadRoverSetup(log, a.rover, "");
   const io::JointTable* table = nullptr;
   if (a.predict == "reference") {
@@ -50,6 +50,16 @@ void Run(const MeasureArgs& a) {
     table = &*log.truth;
   }
   fs::create_directories(a.out);
+  // A second run into the same folder replaces the first one's results whole: its overlays too
+  // (a run on another log would otherwise leave frames of the first one beside the new ones).
+  std::error_code ec;
+  fs::remove(a.out + "/measurements.jsonl", ec);
+  fs::remove(a.out + "/measurements.jsonl.partial", ec);
+  std::vector<fs::path> old_overlays;
+  if (fs::is_directory(a.out + "/overlay", ec))
+    for (const auto& e : fs::directory_iterator(a.out + "/overlay", ec))
+      if (e.path().extension() == ".png") old_overlays.push_back(e.path());
+  for (const fs::path& f : old_overlays) fs::remove(f, ec);
   if (a.overlay) fs::create_directories(a.out + "/overlay");
   measure::Measurer measurer(setup.rover, setup.camera);
   io::MeasurementsWriter writer(a.out + "/measurements.jsonl");

@@ -125,7 +125,7 @@ std::string Plot(const std::string& dir) {
 // Every file a replay writes into `dir`, and then its sub-folders if that left them empty.
 void RemoveReplayOutputs(const std::string& dir) {
   std::error_code ec;
-  for (const char* f : {"metrics.json", "table.txt", "metrics.json.partial"})
+  for (const char* f : {"metrics.json", "table.txt", "metrics.json.partial", "table.txt.partial"})
     fs::remove(dir + "/" + f, ec);
   if (fs::is_directory(dir + "/plots", ec)) {
     for (const auto& e : fs::directory_iterator(dir + "/plots", ec)) {
@@ -152,15 +152,43 @@ std::string Ms(double v) {
 }
 
 void WriteText(const std::string& path, const std::string& text) {
-  std::ofstream f(path);
-  f << text;
-  if (!f) throw IoError("cannot write " + path);
+  const std::string partial = path + ".partial";
+  {
+    std::ofstream f(partial);
+    f << text;
+    if (!f.flush()) throw IoError("cannot write " + partial + " (disk full?)");
+  }
+  if (std::rename(partial.c_str(), path.c_str()) != 0) throw IoError("cannot write " + path);
+}
+
+// "3 frame(s) could not be read or measured (2 missing, 1 unreadable)".
+std::string SkippedSummary(const std::vector<replay::SkippedFrame>& skipped) {
+  int missing = 0, unreadable = 0, size = 0;
+  for (const replay::SkippedFrame& f : skipped) {
+    if (f.reason.find("missing (no such image file)") != std::string::npos)
+      ++missing;
+    else if (f.reason.find("cannot read the image") != std::string::npos)
+      ++unreadable;
+    else if (f.reason.find("expected the camera's") != std::string::npos)
+      ++size;
+  }
+  const int other = int(skipped.size()) - missing - unreadable - size;
+  std::string s = std::to_string(skipped.size()) + " frame(s) could not be read or measured (";
+  std::string parts;
+  auto add = [&](int n, const char* what) {
+    if (n) parts += (parts.empty() ? "" : ", ") + std::to_string(n) + " " + what;
+  };
+  add(missing, "missing");
+  add(unreadable, "unreadable");
+  add(size, "of the wrong size");
+  add(other, "other");
+  return s + parts + "; listed in metrics.json)";
 }
 
 }  // namespace
 
 ReplaySummary Replay(const ReplayRequest& r) {
-  const io::Log log = io::ReadLog(r.log);
+  const io::Log log = ReadLogWarning(r.log);
   if (!log.reference && !log.truth)
     throw InputError(r.log + "/reference/data.csv", "",
                      "missing: replay compares with the rover's own sensors (`optikin estimate` "
@@ -253,7 +281,7 @@ ReplaySummary Replay(const ReplayRequest& r) {
   for (const replay::MethodRun& m : run.methods)
     text << ", " << m.method << " estimate " << Ms(replay::Median(m.estimate_ms)) << " ms";
   text << "\n";
-  if (run.skipped) text << "\n" << run.skipped << " frame(s) could not be read or measured\n";
+  if (run.skipped) text << "\n" << SkippedSummary(run.skipped_frames) << "\n";
   WriteText(r.out + "/table.txt", text.str());
   std::fputs(text.str().c_str(), stdout);
 
@@ -308,6 +336,13 @@ void RegisterReplayCommand(CLI::App& app) {
     const ReplaySummary s = Replay(a->request);
     if (s.interrupted) throw Interrupted();
   });
+}
+
+io::Log ReadLogWarning(const std::string& dir) {
+  io::Log log = io::ReadLog(dir);
+  for (const std::string& w : log.warnings)
+    std::fprintf(stderr, "optikin: warning: %s\n", w.c_str());
+  return log;
 }
 
 io::RoverSetup LoadRoverSetup(const io::Log& log, const std::string& rover_file,

@@ -21,6 +21,7 @@ struct SynthArgs {
   std::vector<double> cam_rot_deg, cam_trans_mm;
   double steer_deg = 0, roll_deg = 0;
   bool perturb_given = false, no_perturb = false, no_shadows = false;
+  bool duration_given = false, noise_given = false;
 };
 
 void Progress(int done, int total) {
@@ -35,10 +36,10 @@ void Progress(int done, int total) {
 }
 
 void Run(SynthArgs& a) {
-  if (a.duration > 0) a.opt.duration_s = a.duration;
-  if (a.width > 0) a.opt.width = a.width;
-  if (a.height > 0) a.opt.height = a.height;
-  if (a.noise >= 0) a.opt.render.noise_sigma = a.noise;
+  if (a.duration_given) a.opt.duration_s = a.duration;
+  if (a.width != 0) a.opt.width = a.width;
+  if (a.height != 0) a.opt.height = a.height;
+  if (a.noise_given) a.opt.render.noise_sigma = a.noise;
   if (a.no_shadows) a.opt.render.shadows = false;
   if (a.no_perturb || a.perturb_given) {
     sim::Perturbation p;
@@ -70,7 +71,8 @@ void RegisterSynthCommand(CLI::App& app) {
   c->add_option("--seed", a->opt.seed, "Random seed (trajectory, textures, noise)")
       ->capture_default_str();
   c->add_option("--fps", a->opt.fps, "Frames per second")->capture_default_str();
-  c->add_option("--duration", a->duration, "Duration [s] (default: the preset's)");
+  c->add_option("--duration", a->duration, "Duration [s] (default: the preset's)")
+      ->each([a](const std::string&) { a->duration_given = true; });
   c->add_option("--width", a->width, "Image width [px] (camera rescaled)");
   c->add_option("--height", a->height, "Image height [px] (camera rescaled)");
   c->add_option("--rover", a->rover, "Nominal rover file, recorded with the log")
@@ -92,7 +94,8 @@ void RegisterSynthCommand(CLI::App& app) {
   c->add_flag("--no-perturb", a->no_perturb,
               "Render with the nominal model (calibration preset included)");
   c->add_flag("--jpeg", a->opt.jpeg, "Write JPEG (quality 95) instead of PNG");
-  c->add_option("--noise", a->noise, "Sensor noise sigma [8-bit DN] (default 1.5)");
+  c->add_option("--noise", a->noise, "Sensor noise sigma [8-bit DN] (default 1.5)")
+      ->each([a](const std::string&) { a->noise_given = true; });
   c->add_flag("--no-shadows", a->no_shadows, "No cast shadows");
   c->add_option("--supersampling", a->opt.render.supersampling, "Samples per axis on edge pixels")
       ->capture_default_str();

@@ -4,6 +4,8 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -39,7 +41,12 @@ struct StateEstimate {
   std::vector<bool> observed;
   FrameStatus status;
 
-  double sigma(int i) const;  // sqrt of the covariance's diagonal
+  // sqrt of the covariance's diagonal (NaN for a negative variance). Inline: the io layer writes
+  // it without linking the estimators.
+  double sigma(int i) const {
+    const double v = covariance(i, i);
+    return v >= 0 ? std::sqrt(v) : std::numeric_limits<double>::quiet_NaN();
+  }
 };
 
 }  // namespace optikin::estimate

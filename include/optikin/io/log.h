@@ -22,6 +22,7 @@ namespace optikin::io {
 struct CameraFrame {
   TimestampNs timestamp_ns = 0;
   std::string filename;  // relative to cam0/data/
+  bool missing = false;  // ReadLog found no such file (the frame is skipped when replayed)
 };
 
 // A table of joint values over time: reference sensors or truth. NaN marks an empty cell.
@@ -43,13 +44,18 @@ struct Log {
   std::optional<JointTable> truth;
   std::string camera_file;  // LOG/camera.yaml when present, else empty
   std::string rover_file;   // LOG/rover.yaml when present, else empty
+  // What ReadLog let pass but a user should hear of, one line each: image files missing (those
+  // frames are skipped), a table whose last line was cut short (that line is ignored).
+  std::vector<std::string> warnings;
 
   std::string ImagePath(std::size_t i) const { return dir + "/cam0/data/" + frames[i].filename; }
 };
 
-// Reads and checks a log folder: the camera index (header, strictly increasing time stamps, every
-// image file present) and, when present, the reference and truth tables. Throws InputError naming
-// the file and line, IoError for an unreadable folder.
+// Reads and checks a log folder: the camera index (header, strictly increasing time stamps) and,
+// when present, the reference and truth tables. Frames whose image file is missing are kept,
+// marked `missing`, and named in `warnings`; so is a table's last line cut short (no line end),
+// which is ignored. Throws InputError naming the file and line for anything else malformed,
+// IoError for an unreadable folder.
 Log ReadLog(const std::string& dir);
 
 // The joints `names` at time t, each linearly interpolated between its nearest readings in the
@@ -58,14 +64,25 @@ Log ReadLog(const std::string& dir);
 std::vector<double> InterpolateJoints(const JointTable& table,
                                       const std::vector<std::string>& names, TimestampNs t);
 
-std::vector<CameraFrame> ReadCameraIndex(const std::string& path);
+// The tables of a log, from a file or from text already in memory (`source_name` names it in
+// errors and warnings). A last line without a line end was cut short: the camera index drops it
+// when it does not read, a joint table always (it may end in half a number); either says so in
+// `warnings` when given.
+std::vector<CameraFrame> ReadCameraIndex(const std::string& path,
+                                         std::vector<std::string>* warnings = nullptr);
+std::vector<CameraFrame> ParseCameraIndex(const std::string& text, const std::string& source_name,
+                                          std::vector<std::string>* warnings = nullptr);
 void WriteCameraIndex(const std::string& path, const std::vector<CameraFrame>& frames);
-JointTable ReadJointTable(const std::string& path);
+JointTable ReadJointTable(const std::string& path, std::vector<std::string>* warnings = nullptr);
+JointTable ParseJointTable(const std::string& text, const std::string& source_name,
+                           std::vector<std::string>* warnings = nullptr);
 void WriteJointTable(const std::string& path, const JointTable& table);
 // reference/sensors.yaml: `sensors: {<joint>: {sigma: <rad or m>, rate_hz: <Hz>}, ...}`.
 // Throws InputError naming the file, the key and its line for a sigma that is missing, not a
 // number or not positive and finite.
 std::map<std::string, double> ReadReferenceSigma(const std::string& path);
+std::map<std::string, double> ParseReferenceSigma(const std::string& text,
+                                                  const std::string& source_name);
 struct ReferenceSensor {
   double sigma = 0;    // [rad, m]
   double rate_hz = 0;  // 0: not stated
@@ -73,7 +90,8 @@ struct ReferenceSensor {
 void WriteReferenceSensors(const std::string& path,
                            const std::map<std::string, ReferenceSensor>& sensors);
 
-// Images: PNG (lossless) or JPEG (quality 95) by the file name's ending. Throws IoError.
+// Images: PNG (lossless) or JPEG (quality 95) by the file name's ending. Throws IoError, whose
+// message tells a missing file from one that cannot be decoded.
 void WriteImage(const std::string& path, const Image& image);
 Image ReadImage(const std::string& path);
 

@@ -31,18 +31,28 @@ class MeasurementsWriter {
   bool closed_ = false;
 };
 
-// Reads a measurements.jsonl file. Throws InputError naming the file and line.
+// One line of a measurements.jsonl file (`source_name`, line `line_number` for errors). Throws
+// InputError naming the file, the line and the key for anything but a frame object of finite
+// numbers, unit bearings and symmetric positive-definite covariances.
+measure::FrameMeasurements ParseMeasurementsLine(const std::string& line,
+                                                 const std::string& source_name, int line_number);
+
+// Reads a measurements.jsonl file. Throws InputError naming the file and line; a last line cut
+// short (no line end) that does not read is ignored.
 std::vector<measure::FrameMeasurements> ReadMeasurements(const std::string& path);
 
 // Reads one frame at a time (memory stays flat however long the file).
 class MeasurementsReader {
  public:
   explicit MeasurementsReader(const std::string& path);  // throws IoError
-  // The next frame; false at the end. Throws InputError naming the file and line.
+  // The next frame; false at the end. Throws InputError naming the file and line; a last line
+  // cut short that does not read ends the file, with a warning.
   bool Next(measure::FrameMeasurements* frame);
+  const std::vector<std::string>& warnings() const { return warnings_; }
 
  private:
   std::string path_;
+  std::vector<std::string> warnings_;
   std::ifstream in_;
   int line_ = 0;
 };

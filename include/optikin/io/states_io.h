@@ -44,5 +44,7 @@ struct StatesTable {
 };
 // Throws InputError naming the file, the line and the column.
 StatesTable ReadStates(const std::string& path);
+// The same from text already in memory; `source_name` is used in error messages.
+StatesTable ParseStates(const std::string& text, const std::string& source_name);
 
 }  // namespace optikin::io

@@ -19,8 +19,21 @@ enum class MeasurementType {
   kFlow,              // a tread point tracked from the previous frame to this one
 };
 
-// "tag_corner", "colour_marker", "correction_marker", "flow" (the JSON spelling).
-const char* TypeName(MeasurementType type);
+// "tag_corner", "colour_marker", "correction_marker", "flow" (the JSON spelling). Inline: the io
+// layer reads and writes it without linking the image layer.
+inline const char* TypeName(MeasurementType type) {
+  switch (type) {
+    case MeasurementType::kTagCorner:
+      return "tag_corner";
+    case MeasurementType::kColourMarker:
+      return "colour_marker";
+    case MeasurementType::kCorrectionMarker:
+      return "correction_marker";
+    case MeasurementType::kFlow:
+      return "flow";
+  }
+  return "?";
+}
 
 struct Measurement {
   MeasurementType type = MeasurementType::kTagCorner;

@@ -4,6 +4,7 @@
 
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "optikin/core/types.h"
@@ -92,6 +93,10 @@ struct Report {
   bool interrupted = false;
   int frames_processed = 0;
   int frames_skipped = 0;
+  // The frames skipped (time stamp, why: a missing or unreadable image, a wrong size), and
+  // what reading the log let pass (io::Log::warnings).
+  std::vector<std::pair<TimestampNs, std::string>> skipped_frames;
+  std::vector<std::string> warnings;
   std::vector<JointInfo> joints;
   std::vector<double> reference_sigma;
   std::vector<MethodMetrics> methods;        // against the reference

@@ -48,11 +48,17 @@ struct MethodRun {
   std::vector<double> estimate_ms;  // the estimate alone [ms]
 };
 
+struct SkippedFrame {
+  TimestampNs timestamp_ns = 0;
+  std::string reason;  // e.g. "LOG/cam0/data/7.png: missing (no such image file)"
+};
+
 struct RunResult {
   std::size_t frames = 0;     // camera frames in the log
   std::size_t processed = 0;  // frames handled before the end or a stop
   int skipped = 0;            // frames that could not be read or measured (written as failed)
-  int unmatched = 0;          // measurement lines (--measurements) for no camera frame
+  std::vector<SkippedFrame> skipped_frames;  // which, and why
+  int unmatched = 0;  // measurement lines (--measurements) for no camera frame
   bool interrupted = false;
   std::vector<MethodRun> methods;  // in RunOptions::methods order
   // Per processed frame [ms]: waiting for the image to be read and decoded (with prefetching,
