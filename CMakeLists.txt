@@ -22,6 +22,7 @@ option(OPTIKIN_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
 option(OPTIKIN_WERROR "Treat compiler warnings as errors" OFF)
 option(OPTIKIN_CLANG_TIDY "Run clang-tidy on optikin's sources while compiling" OFF)
 set(OPTIKIN_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
+option(OPTIKIN_FUZZ "Build the libFuzzer targets (clang; with address,undefined sanitizers)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/tools/cmake)
 include(OptikinOptions)
@@ -36,7 +37,11 @@ find_package(Threads REQUIRED)
 add_subdirectory(src)
 add_subdirectory(tools)
 
-if(OPTIKIN_BUILD_TESTS)
+if(OPTIKIN_FUZZ)
+  # The libFuzzer build (tools/fuzz.sh): the fuzz targets and the io layer they drive, nothing
+  # else is built.
+  add_subdirectory(tests/fuzz)
+elseif(OPTIKIN_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()

@@ -42,6 +42,7 @@ optikin_add_test(optikin_io_test
   io/camera_io_test.cc
   io/camera_io_errors_test.cc
   io/log_test.cc
+  io/results_io_test.cc
   LIBS ${OpenCV_LIBS})
 
 optikin_add_test(optikin_kinematics_test kinematics/rover_model_test.cc)
@@ -55,3 +56,6 @@ optikin_add_test(optikin_sim_test sim/renderer_test.cc sim/trajectory_test.cc si
 optikin_add_test(optikin_camera_opencv_test
   camera/kannala_brandt_opencv_test.cc
   LIBS ${OpenCV_LIBS})
+
+# The fuzz targets over their corpus and past crashes (libFuzzer itself: tools/fuzz.sh).
+add_subdirectory(fuzz)

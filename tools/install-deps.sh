@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages optikin needs to build, test and benchmark.
+#   tools/install-deps.sh [--fuzz] [--valgrind]
 # Idempotent: packages already present are skipped by apt-get, and apt-get update
 # runs only when something is actually missing.
 set -euo pipefail
@@ -12,6 +13,14 @@ packages=(
   clang-format
   python3-matplotlib  # the plots of `optikin replay` (tools/plot_replay.py)
 )
+# Asked for by the scripts that use them (tools/fuzz.sh, tools/valgrind.sh), not by a build.
+for extra in "$@"; do
+  case "$extra" in
+    --fuzz) packages+=(clang libclang-rt-14-dev) ;;  # libFuzzer and the sanitizers' runtimes
+    --valgrind) packages+=(valgrind) ;;
+    *) echo "install-deps: unknown option $extra" >&2; exit 2 ;;
+  esac
+done
 
 missing=()
 for p in "${packages[@]}"; do

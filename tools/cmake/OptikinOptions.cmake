@@ -14,6 +14,18 @@ if(CMAKE_UNITY_BUILD AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   target_compile_options(optikin_warnings INTERFACE -Wno-subobject-linkage)
 endif()
 
+if(OPTIKIN_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "OPTIKIN_FUZZ needs clang (libFuzzer): configure with CXX=clang++")
+  endif()
+  if(NOT OPTIKIN_SANITIZE)
+    set(OPTIKIN_SANITIZE "address,undefined")
+  endif()
+  # Coverage feedback for libFuzzer in every optikin translation unit; the targets link
+  # -fsanitize=fuzzer (tests/fuzz/CMakeLists.txt).
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 if(OPTIKIN_SANITIZE)
   string(REPLACE "," ";" _optikin_sanitizers "${OPTIKIN_SANITIZE}")
   foreach(_s IN LISTS _optikin_sanitizers)
