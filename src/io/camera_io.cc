@@ -204,8 +204,9 @@ Camera ReadKalibrCamera(const YAML::Node& cam, const std::string& name, const Ya
   const YAML::Node rn = Require(ctx, cam, name, {"resolution"});
   const std::vector<double> res = AsDoubleListOfSize(ctx, rn, p + "resolution", 2, "width, height");
   for (double r : res)
-    if (!(r >= 1 && r == std::floor(r)))
-      throw InputError(ctx.file, At(p + "resolution", rn), "expected positive whole numbers");
+    if (!(r >= 1 && r <= 1e6 && r == std::floor(r)))
+      throw InputError(ctx.file, At(p + "resolution", rn),
+                       "expected positive whole numbers of pixels (at most 1000000)");
   const int width = int(res[0]), height = int(res[1]);
   std::string dist_model = "none";
   if (YAML::Node dm = cam["distortion_model"]; dm && !dm.IsNull()) {
