@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <exception>
 #include <optional>
 
 #include "optikin/core/clock.h"
@@ -115,7 +116,18 @@ struct Pipeline::Impl {
     r->times.method_ms.clear();
     for (std::size_t k = 0; k < methods.size(); ++k) {
       const auto t_method = Clock::now();
-      r->estimates.push_back(methods[k].Estimate(r->measurements));
+      try {
+        r->estimates.push_back(methods[k].Estimate(r->measurements));
+      } catch (const std::exception& e) {
+        // Nothing throws out of the per-frame loop: this frame fails for this method and the
+        // next one starts afresh (the estimators report their own failures in the status; an
+        // exception here is a bug in optikin, so it says so).
+        estimate::StateEstimate failed;
+        failed.timestamp_ns = r->measurements.timestamp_ns;
+        failed.status.message = std::string("internal error (please report): ") + e.what();
+        r->estimates.push_back(std::move(failed));
+        methods[k].Reset();
+      }
       r->times.method_ms.push_back(MsSince(t_method));
       if (methods[k].joint) {
         r->times.solve_ms += r->estimates.back().status.solve_ms;
@@ -133,7 +145,10 @@ struct Pipeline::Impl {
     r.timestamp_ns = frame.timestamp_ns;
     r.times.decode_ms = frame.decode_ms;
     if (!frame.error.empty()) {
-      Skip(frame.error, &r);
+      // A frame lost before it was measured (missing, corrupt): the measurer keeps the last
+      // frame's treads, so the next frame's flow spans the gap and the joint method uses it (its
+      // previous estimate is that frame's). Measured wheel angles stay continuous across gaps.
+      r.skipped = frame.error;
       r.times.total_ms = MsSince(t_start);
       return r;
     }
@@ -158,6 +173,10 @@ struct Pipeline::Impl {
       Skip(e.what(), &r);
       r.times.total_ms = MsSince(t_start);
       return r;
+    } catch (const std::exception& e) {  // (OpenCV's, the allocator's: a bug, or no memory)
+      Skip(std::string("internal error while measuring (please report): ") + e.what(), &r);
+      r.times.total_ms = MsSince(t_start);
+      return r;
     }
     EstimateAll(&r);
     r.times.total_ms = MsSince(t_start);
@@ -174,9 +193,11 @@ struct Pipeline::Impl {
     return r;
   }
 
+  // A frame that failed while being measured: the measurer may hold half of it, so the next
+  // frame has no previous tread to track from.
   void Skip(const std::string& why, FrameResult* r) {
     r->skipped = why;
-    measurer.Reset();  // the next frame has no previous tread to track from
+    measurer.Reset();
   }
 };
 

@@ -150,6 +150,18 @@ TEST_F(PipelineTest, ABadFrameIsSkippedAndTheNextOneRecovers) {
     ASSERT_EQ(r[i].estimates.size(), 1u) << i;
     EXPECT_TRUE(r[i].estimates[0].status.estimated) << i;
   }
+  // Frame 2 was lost before it was measured: frame 3's wheel flow is tracked from frame 1 (the
+  // joint method takes it where the tracks survive the longer gap: at 15 frames/s, most do).
+  // Frame 4 failed while being measured: frame 5 has no flow, it starts afresh.
+  EXPECT_EQ(r[3].measurements.prev_timestamp_ns, frames[1].timestamp_ns);
+  auto flow_tracks = [](const FrameResult& f) {
+    int n = 0;
+    for (const auto& m : f.measurements.measurements)
+      n += m.type == measure::MeasurementType::kFlow;
+    return n;
+  };
+  EXPECT_GT(flow_tracks(r[3]), 0);
+  EXPECT_EQ(flow_tracks(r[5]), 0);
 }
 
 TEST_F(PipelineTest, AStopRequestEndsTheStream) {

@@ -72,9 +72,9 @@ void Run(const MeasureArgs& a) {
     try {
       im = io::ReadImage(log.ImagePath(i));
     } catch (const Error& e) {
+      // (The measurer keeps the last frame's treads: the next frame's flow spans the gap.)
       std::fprintf(stderr, "%sskipped frame %lld: %s\n", tty ? "\n" : "", (long long)t, e.what());
       ++skipped;
-      measurer.Reset();
       continue;
     }
     std::vector<double> q;
