@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "expect_input_error.h"
 #include "optikin/core/error.h"
 
 namespace optikin::io {
@@ -70,15 +71,7 @@ TEST_F(LogTest, ImagesRoundTripLosslessAsPng) {
   EXPECT_THROW(ReadImage(dir_ + "/cam0/data/missing.png"), IoError);
 }
 
-void ExpectInputError(const std::function<void()>& f, std::initializer_list<const char*> says) {
-  try {
-    f();
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    for (const char* s : says)
-      EXPECT_NE(std::string(e.what()).find(s), std::string::npos) << e.what();
-  }
-}
+using test_util::ExpectInputError;
 
 TEST_F(LogTest, MissingImagesAreMarkedAndNamedNotAnError) {
   Images({"1.png", "2.png"});

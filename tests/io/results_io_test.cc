@@ -9,6 +9,7 @@
 #include <functional>
 #include <string>
 
+#include "expect_input_error.h"
 #include "optikin/core/error.h"
 #include "optikin/io/measurements_io.h"
 #include "optikin/io/states_io.h"
@@ -16,15 +17,7 @@
 namespace optikin::io {
 namespace {
 
-void ExpectRejected(const std::function<void()>& f, std::initializer_list<const char*> says) {
-  try {
-    f();
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    for (const char* s : says)
-      EXPECT_NE(std::string(e.what()).find(s), std::string::npos) << e.what();
-  }
-}
+using test_util::ExpectInputError;
 
 constexpr const char* kStatesHeader = "#timestamp [ns],a,a_sigma,b,b_sigma,status\n";
 
@@ -35,14 +28,14 @@ TEST(StatesIo, CellsMustBeWholeFiniteNumbers) {
   EXPECT_DOUBLE_EQ(t.values[0][0], 0.5);
   EXPECT_TRUE(std::isnan(t.values[0][1]));  // an empty cell
   for (const char* cell : {"nan", "inf", "0.5x", "--1"})
-    ExpectRejected(
+    ExpectInputError(
         [&] { ParseStates(std::string(kStatesHeader) + "5," + cell + ",0.1,,,ok\n", "s.csv"); },
         {"s.csv", "line 2: a", "expected a finite number or an empty cell"});
   for (const char* stamp : {"12abc", "-5", "1.5e9", "99999999999999999999"})
-    ExpectRejected(
+    ExpectInputError(
         [&] { ParseStates(std::string(kStatesHeader) + stamp + ",0.5,0.1,,,ok\n", "s.csv"); },
         {"s.csv", "line 2", "integer nanoseconds"});
-  ExpectRejected([&] { ParseStates("5,0.5\n", "s.csv"); }, {"line 1", "header"});
+  ExpectInputError([&] { ParseStates("5,0.5\n", "s.csv"); }, {"line 1", "header"});
 }
 
 std::string Line(const std::string& measurement) {
@@ -60,26 +53,26 @@ TEST(MeasurementsIo, ALineMustHoldFiniteUnitBearingsAndPositiveCovariances) {
     s.replace(s.find(from), from.size(), to);
     return Line(s);
   };
-  ExpectRejected([&] { ParseMeasurementsLine(with("[0,0,1]", "[0,0,2]"), "m.jsonl", 3); },
-                 {"m.jsonl", "line 3: bearing", "unit vector"});
-  ExpectRejected([&] { ParseMeasurementsLine(with("[0,0,1]", "[0,0,1e999]"), "m.jsonl", 3); },
-                 {"m.jsonl", "line 3"});
-  ExpectRejected(
+  ExpectInputError([&] { ParseMeasurementsLine(with("[0,0,1]", "[0,0,2]"), "m.jsonl", 3); },
+                   {"m.jsonl", "line 3: bearing", "unit vector"});
+  ExpectInputError([&] { ParseMeasurementsLine(with("[0,0,1]", "[0,0,1e999]"), "m.jsonl", 3); },
+                   {"m.jsonl", "line 3"});
+  ExpectInputError(
       [&] { ParseMeasurementsLine(with("[1e-6,0,0,1e-6]", "[1e-6,0,0,-1e-6]"), "m.jsonl", 3); },
       {"line 3: cov_tangent", "positive-definite"});
-  ExpectRejected(
+  ExpectInputError(
       [&] { ParseMeasurementsLine(with("[1e-6,0,0,1e-6]", "[1e-6,5e-7,0,1e-6]"), "m.jsonl", 3); },
       {"line 3: cov_tangent", "symmetric"});
-  ExpectRejected([&] { ParseMeasurementsLine(with("[1,2]", "[1,\"x\"]"), "m.jsonl", 3); },
-                 {"line 3: pixel", "expected a number"});
-  ExpectRejected(
+  ExpectInputError([&] { ParseMeasurementsLine(with("[1,2]", "[1,\"x\"]"), "m.jsonl", 3); },
+                   {"line 3: pixel", "expected a number"});
+  ExpectInputError(
       [&] { ParseMeasurementsLine(R"({"timestamp_ns":7.5,"measurements":[]})", "m.jsonl", 3); },
       {"line 3: timestamp_ns", "integer nanoseconds"});
-  ExpectRejected(
+  ExpectInputError(
       [&] { ParseMeasurementsLine(R"({"timestamp_ns":7,"measurements":5})", "m.jsonl", 3); },
       {"line 3: measurements", "expected an array"});
-  ExpectRejected([&] { ParseMeasurementsLine("[1,2]", "m.jsonl", 3); },
-                 {"line 3", "expected a frame object"});
+  ExpectInputError([&] { ParseMeasurementsLine("[1,2]", "m.jsonl", 3); },
+                   {"line 3", "expected a frame object"});
 }
 
 TEST(MeasurementsIo, AFileCutShortLosesItsLastLineWithAWarning) {
@@ -101,7 +94,7 @@ TEST(MeasurementsIo, AFileCutShortLosesItsLastLineWithAWarning) {
     f2 << Line(kGood).substr(0, 40) << "\n" << Line(kGood) << "\n";  // cut inside: an error
   }
   MeasurementsReader inside(path);
-  ExpectRejected([&] { inside.Next(&f); }, {"line 1"});
+  ExpectInputError([&] { inside.Next(&f); }, {"line 1"});
   std::filesystem::remove(path);
 }
 

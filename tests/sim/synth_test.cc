@@ -5,9 +5,13 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
+#include <utility>
+#include <vector>
 
 #include "optikin/core/error.h"
 #include "optikin/io/log.h"
@@ -41,6 +45,48 @@ SynthOptions Small() {
   o.width = 320;
   o.height = 256;
   return o;
+}
+
+TEST(Synthesize, RefusesNumbersThatMakeNoSenseBeforeWritingAnything) {
+  const double nan = std::nan(""), inf = HUGE_VAL;
+  const std::vector<std::pair<const char*, std::function<void(SynthOptions*)>>> bad = {
+      {"--noise", [&](SynthOptions* o) { o->render.noise_sigma = nan; }},
+      {"--noise", [&](SynthOptions* o) { o->render.noise_sigma = -1; }},
+      {"--exposure-time", [&](SynthOptions* o) { o->exposure_time_s = inf; }},
+      {"--lighting-variation", [&](SynthOptions* o) { o->lighting_variation = nan; }},
+      {"--fps", [&](SynthOptions* o) { o->fps = inf; }},
+      {"--frame-drop", [&](SynthOptions* o) { o->frame_drop_probability = nan; }},
+      {"--duration", [&](SynthOptions* o) { o->duration_s = nan; }},
+      {"--duration", [&](SynthOptions* o) { o->duration_s = -1; }},
+      {"--width", [&](SynthOptions* o) { o->width = -5; }},
+      {"--supersampling", [&](SynthOptions* o) { o->render.supersampling = 0; }},
+      {"--threads", [&](SynthOptions* o) { o->threads = 0; }},
+      {"--perturb-steer-deg",
+       [&](SynthOptions* o) {
+         o->perturbation = Perturbation();
+         o->perturbation->steer_offset_deg = nan;
+       }},
+      {"--perturb-cam-rot-deg",
+       [&](SynthOptions* o) {
+         o->perturbation = Perturbation();
+         o->perturbation->cam_rotation_deg.y() = nan;
+       }},
+      {"--perturb-cam-trans-mm", [&](SynthOptions* o) {
+         o->perturbation = Perturbation();
+         o->perturbation->cam_translation_mm.z() = inf;
+       }}};
+  const std::string d = Dir("bad");
+  for (const auto& [option, spoil] : bad) {
+    SynthOptions o = Small();
+    spoil(&o);
+    try {
+      Synthesize(kSynthRover, o, d);
+      ADD_FAILURE() << option << ": no error";
+    } catch (const UsageError& e) {
+      EXPECT_NE(std::string(e.what()).find(option), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(fs::exists(d)) << option;
+  }
 }
 
 TEST(Synthesize, WritesALogTheReaderAccepts) {

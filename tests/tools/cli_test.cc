@@ -29,8 +29,9 @@ struct Result {
   std::string out;  // stdout and stderr together
 };
 
-Result RunOptikin(const std::string& args) {
-  const std::string cmd = std::string(OPTIKIN_BINARY) + " " + args + " 2>&1";
+// A shell command's exit code and output (stdout and stderr together).
+Result RunShell(const std::string& command) {
+  const std::string cmd = command + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
   std::array<char, 4096> buf;
@@ -38,6 +39,10 @@ Result RunOptikin(const std::string& args) {
   while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
   const int status = pclose(p);
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+Result RunOptikin(const std::string& args) {
+  return RunShell(std::string(OPTIKIN_BINARY) + " " + args);
 }
 
 const std::string kData = std::string(OPTIKIN_TEST_DATA_DIR) + "/cameras/";
@@ -87,11 +92,8 @@ TEST(Cli, SynthWritesALogAndRefusesToOverwriteIt) {
   EXPECT_EQ(r.code, 2) << r.out;
   EXPECT_NE(r.out.find("unknown preset"), std::string::npos) << r.out;
   // Numbers that make no sense are refused before anything is written, NaN and inf included.
-  for (const char* bad :
-       {"--noise nan", "--noise -1", "--exposure-time inf", "--lighting-variation nan",
-        "--perturb-steer-deg nan", "--perturb-cam-rot-deg 1 nan 0",
-        "--perturb-cam-trans-mm 0 0 inf", "--duration nan", "--duration -1", "--fps inf",
-        "--width -5", "--supersampling 0", "--threads 0", "--frame-drop nan"}) {
+  // (Every option's range: Synthesize.RefusesNumbersThatMakeNoSense...; here the command line.)
+  for (const char* bad : {"--noise nan", "--perturb-cam-rot-deg 1 nan 0", "--duration -1"}) {
     r = RunOptikin("synth --preset short --out " + out.string() + "_bad " + bad);
     EXPECT_EQ(r.code, 2) << bad << ": " << r.out;
     EXPECT_FALSE(std::filesystem::exists(out.string() + "_bad")) << bad;
@@ -300,36 +302,49 @@ TEST(Cli, ReplayComparesBothMethodsWithTheReference) {
   EXPECT_EQ(r.code, 2) << r.out;
 }
 
+// Rewrites the log's camera index as `frames` frames 0.2 s apart that show its images over and
+// over (the estimates are nonsense; a run only has to take long enough to be stopped).
+void LoopTheLog(const std::filesystem::path& log, int frames) {
+  std::ifstream in(log / "cam0" / "data.csv");
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> files;
+  while (std::getline(in, line)) files.push_back(line.substr(line.find(',') + 1));
+  in.close();
+  std::ofstream index(log / "cam0" / "data.csv");
+  index << "#timestamp [ns],filename\n";
+  for (int k = 0; k < frames; ++k)
+    index << k * 200'000'000LL << ',' << files[std::size_t(k) % files.size()] << '\n';
+}
+
+// `optikin replay LOG --out OUT --no-plots EXTRA...` in a child process, its output discarded.
+pid_t StartReplay(const std::filesystem::path& log, const std::filesystem::path& out,
+                  std::vector<std::string> extra = {}) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const int devnull = open("/dev/null", O_WRONLY);
+    dup2(devnull, STDOUT_FILENO);
+    dup2(devnull, STDERR_FILENO);
+    std::vector<std::string> args = {OPTIKIN_BINARY, "replay",     log.string(),
+                                     "--out",        out.string(), "--no-plots"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    execv(OPTIKIN_BINARY, argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
 TEST(Cli, ReplayStopsCleanlyOnCtrlCAndKeepsWhatItComputed) {
   const RenderedLog rendered("sigint", "--preset short --duration 1.0 --fps 5");
   ASSERT_EQ(rendered.synth.code, 0) << rendered.synth.out;
   const auto& log = rendered.log;
   const auto& out = rendered.out;
-  Result r;
-  // A long log from the five images, shown over and over (the estimates are nonsense; the
-  // run only has to take long enough to be interrupted).
-  {
-    std::ifstream in(log / "cam0" / "data.csv");
-    std::string line;
-    std::getline(in, line);
-    std::vector<std::string> files;
-    while (std::getline(in, line)) files.push_back(line.substr(line.find(',') + 1));
-    std::ofstream index(log / "cam0" / "data.csv");
-    index << "#timestamp [ns],filename\n";
-    for (int k = 0; k < 2000; ++k)
-      index << k * 200'000'000LL << ',' << files[std::size_t(k) % files.size()] << '\n';
-  }
-  const pid_t pid = fork();
+  LoopTheLog(log, 2000);
+  const pid_t pid = StartReplay(log, out);
   ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    const int devnull = open("/dev/null", O_WRONLY);
-    dup2(devnull, STDOUT_FILENO);
-    dup2(devnull, STDERR_FILENO);
-    const std::string l = log.string(), o = out.string();
-    execl(OPTIKIN_BINARY, OPTIKIN_BINARY, "replay", l.c_str(), "--out", o.c_str(), "--no-plots",
-          static_cast<char*>(nullptr));
-    _exit(127);
-  }
   const auto partial = out / "joint" / "covariance.jsonl.partial";
   for (int i = 0; i < 1200 && !(std::filesystem::exists(partial) && CountLines(partial) >= 3); ++i)
     usleep(50'000);
@@ -411,25 +426,10 @@ TEST(Cli, AKilledOrFullDiskReplayLeavesPartialFilesNeverCompleteLookingOnes) {
   ASSERT_EQ(rendered.synth.code, 0) << rendered.synth.out;
   const auto& log = rendered.log;
   const auto& out = rendered.out;
-  {
-    const auto rows = IndexRows(log);
-    std::ofstream index(log / "cam0" / "data.csv");
-    index << "#timestamp [ns],filename\n";
-    for (int k = 0; k < 2000; ++k)
-      index << k * 200'000'000LL << ',' << rows[std::size_t(k) % rows.size()].second << '\n';
-  }
+  LoopTheLog(log, 2000);
   // Killed (SIGKILL: no chance to tidy up): only .partial files, no states.csv.
-  const pid_t pid = fork();
+  const pid_t pid = StartReplay(log, out, {"--methods", "joint"});
   ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    const int devnull = open("/dev/null", O_WRONLY);
-    dup2(devnull, STDOUT_FILENO);
-    dup2(devnull, STDERR_FILENO);
-    const std::string l = log.string(), o = out.string();
-    execl(OPTIKIN_BINARY, OPTIKIN_BINARY, "replay", l.c_str(), "--out", o.c_str(), "--no-plots",
-          "--methods", "joint", static_cast<char*>(nullptr));
-    _exit(127);
-  }
   const auto partial = out / "joint" / "states.csv.partial";
   for (int i = 0; i < 1200 &&
                   !(std::filesystem::exists(partial) && std::filesystem::file_size(partial) > 2000);
@@ -443,19 +443,12 @@ TEST(Cli, AKilledOrFullDiskReplayLeavesPartialFilesNeverCompleteLookingOnes) {
   EXPECT_FALSE(std::filesystem::exists(out / "metrics.json"));
   // The disk full after a few kB (a file size limit: writes fail with EFBIG): exit 5, the
   // message names the file, and again nothing that looks complete.
-  const std::string cmd = "bash -c \"trap '' XFSZ; ulimit -f 16; exec " +
-                          std::string(OPTIKIN_BINARY) + " replay " + log.string() + " --out " +
-                          out.string() + " --no-plots --methods joint\" 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string text;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) text.append(buf.data(), n);
-  const int full = pclose(p);
-  ASSERT_TRUE(WIFEXITED(full)) << text;
-  EXPECT_EQ(WEXITSTATUS(full), 5) << text;
-  EXPECT_NE(text.find("cannot write"), std::string::npos) << text;
-  EXPECT_NE(text.find("disk full?"), std::string::npos) << text;
+  const Result full = RunShell("bash -c \"trap '' XFSZ; ulimit -f 16; exec " +
+                               std::string(OPTIKIN_BINARY) + " replay " + log.string() + " --out " +
+                               out.string() + " --no-plots --methods joint\"");
+  EXPECT_EQ(full.code, 5) << full.out;
+  EXPECT_NE(full.out.find("cannot write"), std::string::npos) << full.out;
+  EXPECT_NE(full.out.find("disk full?"), std::string::npos) << full.out;
   EXPECT_FALSE(std::filesystem::exists(out / "joint" / "states.csv"));
   EXPECT_FALSE(std::filesystem::exists(out / "metrics.json"));
 }
