@@ -302,19 +302,25 @@ TEST(Cli, ReplayComparesBothMethodsWithTheReference) {
   EXPECT_EQ(r.code, 2) << r.out;
 }
 
-// Rewrites the log's camera index as `frames` frames 0.2 s apart that show its images over and
-// over (the estimates are nonsense; a run only has to take long enough to be stopped).
-void LoopTheLog(const std::filesystem::path& log, int frames) {
+// The camera index's lines after the header: (time stamp, file name).
+std::vector<std::pair<std::string, std::string>> IndexRows(const std::filesystem::path& log) {
   std::ifstream in(log / "cam0" / "data.csv");
   std::string line;
   std::getline(in, line);
-  std::vector<std::string> files;
-  while (std::getline(in, line)) files.push_back(line.substr(line.find(',') + 1));
-  in.close();
+  std::vector<std::pair<std::string, std::string>> rows;
+  while (std::getline(in, line))
+    rows.emplace_back(line.substr(0, line.find(',')), line.substr(line.find(',') + 1));
+  return rows;
+}
+
+// Rewrites the log's camera index as `frames` frames 0.2 s apart that show its images over and
+// over (the estimates are nonsense; a run only has to take long enough to be stopped).
+void LoopTheLog(const std::filesystem::path& log, int frames) {
+  const auto rows = IndexRows(log);
   std::ofstream index(log / "cam0" / "data.csv");
   index << "#timestamp [ns],filename\n";
   for (int k = 0; k < frames; ++k)
-    index << k * 200'000'000LL << ',' << files[std::size_t(k) % files.size()] << '\n';
+    index << k * 200'000'000LL << ',' << rows[std::size_t(k) % rows.size()].second << '\n';
 }
 
 // `optikin replay LOG --out OUT --no-plots EXTRA...` in a child process, its output discarded.
@@ -361,17 +367,6 @@ TEST(Cli, ReplayStopsCleanlyOnCtrlCAndKeepsWhatItComputed) {
   const auto states = io::ReadStates((out / "joint" / "states.csv").string());
   EXPECT_EQ(int(states.timestamps_ns.size()), processed);
   EXPECT_FALSE(std::filesystem::exists(partial));
-}
-
-// The camera index's lines after the header: (time stamp, file name).
-std::vector<std::pair<std::string, std::string>> IndexRows(const std::filesystem::path& log) {
-  std::ifstream in(log / "cam0" / "data.csv");
-  std::string line;
-  std::getline(in, line);
-  std::vector<std::pair<std::string, std::string>> rows;
-  while (std::getline(in, line))
-    rows.emplace_back(line.substr(0, line.find(',')), line.substr(line.find(',') + 1));
-  return rows;
 }
 
 TEST(Cli, ReplayOfADamagedLogSkipsAndReportsExactlyTheDamagedFrames) {
