@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "optikin/core/error.h"
+#include "optikin/io/files.h"
 
 namespace optikin::io::internal {
 
@@ -72,3 +73,11 @@ bool ParseFiniteDouble(const std::string& s, double* v) {
 }
 
 }  // namespace optikin::io::internal
+
+namespace optikin::io {
+
+void WriteFileWhole(const std::string& path, const std::string& text) {
+  internal::WriteFileAtomic(path, text);
+}
+
+}  // namespace optikin::io

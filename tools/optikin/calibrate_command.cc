@@ -18,6 +18,7 @@
 #include "commands.h"
 #include "optikin/calibrate/calibrator.h"
 #include "optikin/core/error.h"
+#include "optikin/io/files.h"
 #include "optikin/io/log.h"
 #include "optikin/io/measurements_io.h"
 #include "optikin/io/rover_io.h"
@@ -76,20 +77,6 @@ std::map<std::string, double> TruthValues(const kinematics::RoverModel& nominal,
   for (const kinematics::Joint& j : truth.joints)
     if (truth.StateIndex(j.name) >= 0) v[j.name] = j.zero_offset;
   return v;
-}
-
-// Written whole or not at all: into PATH.partial, renamed into place.
-void WriteWhole(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".partial";
-  {
-    std::ofstream f(tmp);
-    f << text;
-    f.close();
-    if (!f) throw IoError("cannot write " + tmp + " (disk full?)");
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) throw IoError("cannot write " + path + ": " + ec.message());
 }
 
 // The frames of `sub`, measured (or read from --measurements) and bound to the rover; each
@@ -307,7 +294,7 @@ void RunCalibrate(const CalibrateArgs& a) {
     // An earlier run's report must not sit beside this run's rover file, even for a moment.
     fs::remove(a.out + ".report.json", ec);
     fs::remove(a.out + ".report.txt", ec);
-    WriteWhole(a.out, text);
+    io::WriteFileWhole(a.out, text);
   }
 
   // The report.
@@ -396,8 +383,8 @@ void RunCalibrate(const CalibrateArgs& a) {
   }
   text +=
       "\nwrote " + a.out + " (rover file), " + a.out + ".report.json, " + a.out + ".report.txt\n";
-  WriteWhole(a.out + ".report.json", j.dump(2) + "\n");
-  WriteWhole(a.out + ".report.txt", text);
+  io::WriteFileWhole(a.out + ".report.json", j.dump(2) + "\n");
+  io::WriteFileWhole(a.out + ".report.txt", text);
   std::fputs(text.c_str(), stdout);
   std::fflush(stdout);
 }

@@ -19,6 +19,7 @@
 #include "commands.h"
 #include "optikin/core/error.h"
 #include "optikin/io/camera_io.h"
+#include "optikin/io/files.h"
 #include "optikin/io/log.h"
 #include "optikin/io/rover_io.h"
 #include "optikin/io/states_io.h"
@@ -125,7 +126,7 @@ std::string Plot(const std::string& dir) {
 // Every file a replay writes into `dir`, and then its sub-folders if that left them empty.
 void RemoveReplayOutputs(const std::string& dir) {
   std::error_code ec;
-  for (const char* f : {"metrics.json", "table.txt", "metrics.json.partial", "table.txt.partial"})
+  for (const char* f : {"metrics.json", "table.txt", "metrics.json.partial"})
     fs::remove(dir + "/" + f, ec);
   if (fs::is_directory(dir + "/plots", ec)) {
     for (const auto& e : fs::directory_iterator(dir + "/plots", ec)) {
@@ -149,16 +150,6 @@ std::string Ms(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.2f", v);
   return buf;
-}
-
-void WriteText(const std::string& path, const std::string& text) {
-  const std::string partial = path + ".partial";
-  {
-    std::ofstream f(partial);
-    f << text;
-    if (!f.flush()) throw IoError("cannot write " + partial + " (disk full?)");
-  }
-  if (std::rename(partial.c_str(), path.c_str()) != 0) throw IoError("cannot write " + path);
 }
 
 // "3 frame(s) could not be read or measured (2 missing, 1 unreadable)".
@@ -282,7 +273,7 @@ ReplaySummary Replay(const ReplayRequest& r) {
     text << ", " << m.method << " estimate " << Ms(replay::Median(m.estimate_ms)) << " ms";
   text << "\n";
   if (run.skipped) text << "\n" << SkippedSummary(run.skipped_frames) << "\n";
-  WriteText(r.out + "/table.txt", text.str());
+  io::WriteFileWhole(r.out + "/table.txt", text.str());
   std::fputs(text.str().c_str(), stdout);
 
   ReplaySummary s;
