@@ -647,6 +647,9 @@ struct Measurer::Impl {
   // drifted off a wheel it barely saw) and the seed comes from a search.
   mutable std::vector<int> last_tracks;
   static constexpr int kFewTracks = 8;
+  // Rows [cells] between the predicted motion and standing still beyond which a track nearer to
+  // standing still is refused (Flow).
+  static constexpr double kStaticSeparation = 2.0;
   std::vector<std::pair<double, double>> unroll_step;  // per wheel: dphi [rad], dx [m]
   std::vector<int> unroll_rows;                        // per wheel: rows of its grid
 
@@ -697,11 +700,23 @@ struct Measurer::Impl {
     const WheelInfo& w = wheels[wi];
     const auto [dphi, dx] = unroll_step[wi];
     Unrolled u;
-    // The arc that faces the camera (under half a turn, one piece).
-    const int ns = 360;
+    // The arc that faces the camera (under half a turn, one piece), in degrees: with
+    // n = R (0, sin, cos) and p = t + r n at x = 0, the cosine n.(-p) / |p| is (-n.t - r) / |p|.
+    constexpr int ns = 360;
+    static const std::array<std::pair<double, double>, ns> kCircle = [] {
+      std::array<std::pair<double, double>, ns> out;
+      for (int k = 0; k < ns; ++k)
+        out[std::size_t(k)] = {std::sin(2 * kPi * k / ns), std::cos(2 * kPi * k / ns)};
+      return out;
+    }();
     std::vector<char> facing(ns);
-    for (int k = 0; k < ns; ++k)
-      facing[std::size_t(k)] = Facing(cam_from_zero, w, 2 * kPi * k / ns, 0) > 0.15;
+    const Vec3d axis_y = cam_from_zero.R.col(1), axis_z = cam_from_zero.R.col(2);
+    for (int k = 0; k < ns; ++k) {
+      const Vec3d n =
+          kCircle[std::size_t(k)].first * axis_y + kCircle[std::size_t(k)].second * axis_z;
+      const Vec3d p = cam_from_zero.t + w.cyl.radius * n;
+      facing[std::size_t(k)] = (-n.dot(cam_from_zero.t) - w.cyl.radius) / p.norm() > 0.15;
+    }
     int start = -1, count = 0;
     for (int k = 0; k < ns; ++k) {
       count += facing[std::size_t(k)];
@@ -715,45 +730,77 @@ struct Measurer::Impl {
     u.phi0 = std::floor((mid - 0.5 * rows * dphi) / dphi) * dphi;
     const int cols = std::max(1, int(std::floor(w.cyl.width / dx)));
     u.lin = cv::Mat(rows, cols, CV_32F, cv::Scalar(0));  // for X()
-    cv::Mat mx, my;
-    ProjectGrid(
-        rows, cols,
-        [&](double col, double row) {
-          return Vec3d(cam_from_zero * TreadPoint(w, Phi(u, row, wi), X(u, col, wi)));
-        },
-        &mx, &my);
-    u.seen = cv::Mat(rows, cols, CV_8U, cv::Scalar(0));
     // Facing, per cell: with p = p0 + x a (a the wheel axis), n.(-p) = -n.p0 (n is normal to
-    // a) and |p|^2 = |p0|^2 + 2 x a.p0 + x^2.
+    // a) and |p|^2 = |p0|^2 + 2 x a.p0 + x^2. Per row the test is a quadratic in x,
+    // x^2 + 2 ap0 x + c < 0: only the cells between its roots (widened by a cell; the exact test
+    // below decides) can pass, and only the band of rows that has such cells is projected and
+    // resampled (a quarter of the grid lies beyond the arc that faces the camera).
+    struct RowTest {
+      double sin_phi = 0, cos_phi = 1, toward = 0, p0sq = 0, ap0 = 0;
+      int j0 = 0, j1 = -1;
+    };
+    std::vector<RowTest> row_test(static_cast<std::size_t>(rows));
     const Vec3d axis_x = cam_from_zero.R.col(0);
-    const float w_max = float(cam.width() - 0.5), h_max = float(cam.height() - 0.5);
+    int r0 = rows, r1 = -1;
     for (int i = 0; i < rows; ++i) {
       const double phi = Phi(u, i, wi);
-      const Vec3d n = cam_from_zero.R * Vec3d(0, std::sin(phi), std::cos(phi));
-      const Vec3d p0 = cam_from_zero * TreadPoint(w, phi, 0);
-      const double toward = -n.dot(p0), p0sq = p0.squaredNorm(), ap0 = axis_x.dot(p0);
-      if (!(toward > 0)) continue;
-      const float* rx = mx.ptr<float>(i);
-      const float* ry = my.ptr<float>(i);
-      std::uint8_t* out = u.seen.ptr<std::uint8_t>(i);
-      // The test is a quadratic in x, x^2 + 2 ap0 x + c < 0: only the cells between its roots
-      // (widened by a cell, the exact test below decides) can pass.
-      const double disc = ap0 * ap0 - (p0sq - toward * toward / 0.0225);
+      RowTest& rt = row_test[std::size_t(i)];
+      rt.sin_phi = std::sin(phi);
+      rt.cos_phi = std::cos(phi);
+      const Vec3d n = rt.sin_phi * axis_y + rt.cos_phi * axis_z;
+      const Vec3d p0 = cam_from_zero.t + w.cyl.radius * n;
+      rt.toward = -n.dot(p0);
+      rt.p0sq = p0.squaredNorm();
+      rt.ap0 = axis_x.dot(p0);
+      if (!(rt.toward > 0)) continue;
+      const double disc = rt.ap0 * rt.ap0 - (rt.p0sq - rt.toward * rt.toward / 0.0225);
       if (!(disc > 0)) continue;
       const double mid_col = 0.5 * (cols - 1), root = std::sqrt(disc);
-      const int j0 = std::max(0, int(std::floor((-ap0 - root) / dx + mid_col)) - 1);
-      const int j1 = std::min(cols - 1, int(std::ceil((-ap0 + root) / dx + mid_col)) + 1);
-      for (int j = j0; j <= j1; ++j) {
+      rt.j0 = std::max(0, int(std::floor((-rt.ap0 - root) / dx + mid_col)) - 1);
+      rt.j1 = std::min(cols - 1, int(std::ceil((-rt.ap0 + root) / dx + mid_col)) + 1);
+      if (rt.j0 > rt.j1) continue;
+      r0 = std::min(r0, i);
+      r1 = std::max(r1, i);
+    }
+    u.seen = cv::Mat(rows, cols, CV_8U, cv::Scalar(0));
+    if (r1 < r0) return u;
+    r0 -= r0 % kGridStep;  // the grid's nodes where the whole grid would have them
+    cv::Mat mx, my;
+    ProjectGrid(
+        r1 - r0 + 1, cols,
+        [&](double col, double row) {
+          // Whole rows of the grid (all but the few cells that do not interpolate) reuse the
+          // row's sine and cosine.
+          const int i = int(row) + r0;
+          if (double(i - r0) == row && i < rows) {
+            const RowTest& rt = row_test[std::size_t(i)];
+            return Vec3d(cam_from_zero * Vec3d(X(u, col, wi), w.cyl.radius * rt.sin_phi,
+                                               w.cyl.radius * rt.cos_phi));
+          }
+          return Vec3d(cam_from_zero * TreadPoint(w, Phi(u, row + r0, wi), X(u, col, wi)));
+        },
+        &mx, &my);
+    const float w_max = float(cam.width() - 0.5), h_max = float(cam.height() - 0.5);
+    for (int i = r0; i <= r1; ++i) {
+      const RowTest& rt = row_test[std::size_t(i)];
+      const float* rx = mx.ptr<float>(i - r0);
+      const float* ry = my.ptr<float>(i - r0);
+      std::uint8_t* out = u.seen.ptr<std::uint8_t>(i);
+      for (int j = rt.j0; j <= rt.j1; ++j) {
         const double x = X(u, j, wi);
-        if (toward * toward <= 0.0225 * (p0sq + 2 * x * ap0 + x * x)) continue;  // cos <= 0.15
+        if (rt.toward * rt.toward <= 0.0225 * (rt.p0sq + 2 * x * rt.ap0 + x * x))
+          continue;  // cos <= 0.15
         if (rx[j] >= -0.5f && ry[j] >= -0.5f && rx[j] < w_max && ry[j] < h_max) out[j] = 255;
       }
     }
     const cv::Mat raw = Resample(rgb, mx, my, false);
-    for (int i = 0; i < rows; ++i)
+    for (int i = r0; i <= r1; ++i) {
+      const std::uint8_t* seen = u.seen.ptr<std::uint8_t>(i);
+      const std::uint8_t* in = raw.ptr<std::uint8_t>(i - r0);
+      float* l = u.lin.ptr<float>(i);
       for (int j = 0; j < cols; ++j)
-        if (u.seen.at<std::uint8_t>(i, j))
-          u.lin.at<float>(i, j) = lin.lut[raw.at<std::uint8_t>(i, j)];
+        if (seen[j]) l[j] = lin.lut[in[j]];
+    }
     // Lighting depends on the row (the tread's normal) and turns with the wheel: divide it out
     // by each row's median smoothed over +-0.2 rad, so a material point keeps its brightness as
     // it moves along the rows.
@@ -919,9 +966,11 @@ struct Measurer::Impl {
 
   // The row shift (material motion along the unrolled tread) that best matches the previous
   // tread to this one: normalised cross-correlation of the cells both frames see, for integer
-  // shifts within +-range of `around`, refined by a parabola through the peak.
-  static double SearchRowShift(const Unrolled& prev, const Unrolled& cur, double around,
-                               int range) {
+  // shifts within +-range of `around`, refined by a parabola through the peak; on every
+  // `stride`-th row and column.
+  static double SearchRowShift(const Unrolled& prev, const Unrolled& cur, double around, int range,
+                               int stride) {
+    const int min_cells = 800 / (stride * stride);  // 200 at every other row and column
     double best = -2, best_shift = around;
     std::vector<double> score(std::size_t(2 * range + 1), -2);
     const int c0 = int(std::lround(around));
@@ -929,13 +978,13 @@ struct Measurer::Impl {
       const int shift = c0 + k;
       double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
       int n = 0;
-      for (int i = 0; i < prev.img.rows; i += 2) {
+      for (int i = 0; i < prev.img.rows; i += stride) {
         const int j = i + shift;
         if (j < 0 || j >= cur.img.rows) continue;
         const std::uint8_t *pa = prev.img.ptr<std::uint8_t>(i), *pb = cur.img.ptr<std::uint8_t>(j);
         const std::uint8_t *ma = prev.seen.ptr<std::uint8_t>(i),
                            *mb = cur.seen.ptr<std::uint8_t>(j);
-        for (int x = 0; x < prev.img.cols; x += 2) {
+        for (int x = 0; x < prev.img.cols; x += stride) {
           if (!ma[x] || !mb[x]) continue;
           const double a = pa[x], b = pb[x];
           sa += a;
@@ -946,7 +995,7 @@ struct Measurer::Impl {
           ++n;
         }
       }
-      if (n < 200) continue;
+      if (n < min_cells) continue;
       const double va = saa - sa * sa / n, vb = sbb - sb * sb / n;
       if (!(va > 0 && vb > 0)) continue;
       const double ncc = (sab - sa * sb / n) / std::sqrt(va * vb);
@@ -964,6 +1013,156 @@ struct Measurer::Impl {
       if (l > -2 && r > -2 && den < 0) best_shift += 0.5 * (l - r) / den;
     }
     return best_shift;
+  }
+
+  // Shi-Tomasi corners, the rule of cv::goodFeaturesToTrack(img(area), ..., mask(area),
+  // blockSize 5): the smaller eigenvalue of the gradients' tensor (3 x 3 Sobel) summed over a
+  // 5 x 5 block; its 3 x 3 local maxima where the mask is set and at least `quality` times the
+  // largest; strongest first (ties to the upper left, so the choice is deterministic), each
+  // `min_dist` from those before, at most `max_count`. In integers and free of branches where
+  // it can be: OpenCV's version took twice as long on the treads.
+  static std::vector<cv::Point2f> GoodFeatures(const cv::Mat& img, const cv::Mat& mask,
+                                               const cv::Rect& area, int max_count, double quality,
+                                               double min_dist) {
+    constexpr int kBlock = 2;            // half the block
+    constexpr int kMargin = kBlock + 2;  // Sobel's pixel, the block, the 3 x 3 maximum
+    std::vector<cv::Point2f> out;
+    if (area.width <= 0 || area.height <= 0) return out;
+    // The area with its margin, the image's edge reflected (OpenCV's default border).
+    const cv::Rect ext(area.x - kMargin, area.y - kMargin, area.width + 2 * kMargin,
+                       area.height + 2 * kMargin);
+    const cv::Rect in = ext & cv::Rect(0, 0, img.cols, img.rows);
+    cv::Mat pad;
+    cv::copyMakeBorder(img(in), pad, in.y - ext.y, ext.br().y - in.br().y, in.x - ext.x,
+                       ext.br().x - in.br().x, cv::BORDER_REFLECT_101);
+    // Gradients on the area grown by kMargin - 1, their products summed over the block on the
+    // area grown by 1 (separably: 5 rows per column, then 5 columns).
+    const int gw = ext.width - 2, gh = ext.height - 2;
+    std::vector<std::int32_t> gxx(std::size_t(gw * gh)), gxy(gxx.size()), gyy(gxx.size());
+    for (int y = 0; y < gh; ++y) {
+      const std::uint8_t* r0 = pad.ptr<std::uint8_t>(y);
+      const std::uint8_t* r1 = pad.ptr<std::uint8_t>(y + 1);
+      const std::uint8_t* r2 = pad.ptr<std::uint8_t>(y + 2);
+      std::int32_t* oxx = &gxx[std::size_t(y * gw)];
+      std::int32_t* oxy = &gxy[std::size_t(y * gw)];
+      std::int32_t* oyy = &gyy[std::size_t(y * gw)];
+      for (int x = 0; x < gw; ++x) {
+        const std::int32_t dx = (r0[x + 2] - r0[x]) + 2 * (r1[x + 2] - r1[x]) + (r2[x + 2] - r2[x]);
+        const std::int32_t dy =
+            (r2[x] - r0[x]) + 2 * (r2[x + 1] - r0[x + 1]) + (r2[x + 2] - r0[x + 2]);
+        oxx[x] = dx * dx;
+        oxy[x] = dx * dy;
+        oyy[x] = dy * dy;
+      }
+    }
+    const int sw = area.width + 2, sh = area.height + 2;  // the scores: the area grown by 1
+    std::vector<float> score(std::size_t(sw * sh));
+    std::vector<std::int32_t> cxx(static_cast<std::size_t>(gw), 0), cxy(cxx.size(), 0),
+        cyy(cxx.size(), 0);
+    std::vector<float> sa(static_cast<std::size_t>(sw)), sb(sa.size()), sc(sa.size());
+    for (int y = 0; y < sh; ++y) {
+      // Column sums over the block's rows y .. y + 4 of the gradients (score row y is centred
+      // on gradient row y + 2).
+      if (y == 0) {
+        for (int k = 0; k < 2 * kBlock + 1; ++k)
+          for (int x = 0; x < gw; ++x) {
+            const std::size_t i = std::size_t(k * gw + x);
+            cxx[std::size_t(x)] += gxx[i];
+            cxy[std::size_t(x)] += gxy[i];
+            cyy[std::size_t(x)] += gyy[i];
+          }
+      } else {
+        const std::size_t add = std::size_t((y + 2 * kBlock) * gw), sub = std::size_t((y - 1) * gw);
+        for (int x = 0; x < gw; ++x) {
+          cxx[std::size_t(x)] += gxx[add + std::size_t(x)] - gxx[sub + std::size_t(x)];
+          cxy[std::size_t(x)] += gxy[add + std::size_t(x)] - gxy[sub + std::size_t(x)];
+          cyy[std::size_t(x)] += gyy[add + std::size_t(x)] - gyy[sub + std::size_t(x)];
+        }
+      }
+      // Row sums over the block's columns x .. x + 4, then the smaller eigenvalue (both loops
+      // free of carried sums, so they vectorise).
+      for (int x = 0; x < sw; ++x) {
+        std::int32_t a = 0, b = 0, c = 0;
+        for (int k = 0; k <= 2 * kBlock; ++k) {
+          a += cxx[std::size_t(x + k)];
+          b += cxy[std::size_t(x + k)];
+          c += cyy[std::size_t(x + k)];
+        }
+        sa[std::size_t(x)] = float(a);
+        sb[std::size_t(x)] = float(b);
+        sc[std::size_t(x)] = float(c);
+      }
+      float* s = &score[std::size_t(y * sw)];
+      for (int x = 0; x < sw; ++x) {
+        const float h = 0.5f * (sa[std::size_t(x)] - sc[std::size_t(x)]), b = sb[std::size_t(x)];
+        s[x] = 0.5f * (sa[std::size_t(x)] + sc[std::size_t(x)]) - std::sqrt(h * h + b * b);
+      }
+    }
+    struct Candidate {
+      float score;
+      int x, y;
+    };
+    std::vector<Candidate> cand;
+    // The 3 x 3 maxima: each score row's maximum over 3 columns, then over 3 rows (loops without
+    // branches, which vectorise); like OpenCV, none on the area's outer ring.
+    std::vector<float> row_max(score.size(), 0.0f);
+    for (int r = 0; r < sh; ++r) {
+      const float* sr = &score[std::size_t(r * sw)];
+      float* h = &row_max[std::size_t(r * sw)];
+      for (int x = 1; x + 1 < sw; ++x) h[x] = std::max(std::max(sr[x - 1], sr[x]), sr[x + 1]);
+    }
+    std::vector<std::uint8_t> keep(static_cast<std::size_t>(area.width));
+    for (int y = 1; y + 1 < area.height; ++y) {
+      const std::uint8_t* m = mask.ptr<std::uint8_t>(area.y + y) + area.x;
+      const float* s = &score[std::size_t((y + 1) * sw + 1)];
+      const float* up = &row_max[std::size_t(y * sw + 1)];
+      const float* mid = up + sw;
+      const float* down = mid + sw;
+      for (int x = 0; x < area.width; ++x)
+        keep[std::size_t(x)] =
+            (m[x] != 0) & (s[x] > 0) & (s[x] >= std::max(std::max(up[x], mid[x]), down[x]));
+      for (int x = 1; x + 1 < area.width; ++x)
+        if (keep[std::size_t(x)]) cand.push_back({s[x], area.x + x, area.y + y});
+    }
+    if (cand.empty()) return out;
+    auto stronger = [](const Candidate& p, const Candidate& q) {
+      return p.score > q.score || (p.score == q.score && (p.y < q.y || (p.y == q.y && p.x < q.x)));
+    };
+    // The floor: `quality` times the corner ranked max_count / 4 + 1 (the 21st of 80), not the
+    // strongest: a few corners far stronger than the tread's own (a correction marker at the
+    // arc's edge, a cable or a glint in front of the tread) would set a floor that leaves the
+    // wheel a handful of features.
+    const std::size_t k_ref = std::min(cand.size() - 1, std::size_t(std::max(0, max_count / 4)));
+    std::nth_element(cand.begin(), cand.begin() + long(k_ref), cand.end(), stronger);
+    const float floor_score = float(quality) * cand[k_ref].score;
+    cand.erase(std::remove_if(cand.begin(), cand.end(),
+                              [&](const Candidate& c) { return c.score < floor_score; }),
+               cand.end());
+    std::sort(cand.begin(), cand.end(), stronger);
+    // Spacing on a grid of min_dist cells: a point's neighbours sit in its 3 x 3 cells.
+    const int cell = std::max(1, int(std::ceil(min_dist)));
+    const int cw = area.width / cell + 1, ch = area.height / cell + 1;
+    std::vector<std::vector<cv::Point2f>> grid(std::size_t(cw * ch));
+    const float d2 = float(min_dist * min_dist);
+    for (const Candidate& k : cand) {
+      if (int(out.size()) >= max_count) break;
+      const int gx = (k.x - area.x) / cell, gy = (k.y - area.y) / cell;
+      bool free = true;
+      for (int yy = std::max(0, gy - 1); free && yy <= std::min(ch - 1, gy + 1); ++yy)
+        for (int xx = std::max(0, gx - 1); free && xx <= std::min(cw - 1, gx + 1); ++xx)
+          for (const cv::Point2f& q : grid[std::size_t(yy * cw + xx)]) {
+            const float dx = q.x - float(k.x), dy = q.y - float(k.y);
+            if (dx * dx + dy * dy < d2) {
+              free = false;
+              break;
+            }
+          }
+      if (!free) continue;
+      const cv::Point2f p(float(k.x), float(k.y));
+      grid[std::size_t(gy * cw + gx)].push_back(p);
+      out.push_back(p);
+    }
+    return out;
   }
 
   void Flow(const std::vector<Unrolled>& treads, const std::vector<Rigid3d>& poses,
@@ -984,11 +1183,16 @@ struct Measurer::Impl {
       double row_shift = (prev.phi0 - cur.phi0 + PhiSign(w) * dtheta) / unroll_step[wi].first;
       if (last_tracks.size() != wheels.size()) last_tracks.assign(wheels.size(), 0);
       if (last_tracks[wi] < kFewTracks) {
-        // Up to 0.8 rad of wheel rotation either way of the prediction.
+        // Up to 0.8 rad of wheel rotation either way of the prediction; coarse to fine: every
+        // shift on every 4th row and column, then +-3 cells around the best on every other one
+        // (a third of the work of the fine search over the whole range).
         const int range = std::min(int(0.8 / unroll_step[wi].first), cur.img.rows / 2);
-        row_shift = SearchRowShift(prev, cur, row_shift, range);
+        row_shift = SearchRowShift(prev, cur, SearchRowShift(prev, cur, row_shift, range, 4), 3, 2);
       }
       last_tracks[wi] = 0;
+      // Where a point that does not turn with the wheel moves along the rows (the grids of the
+      // two frames are centred on different angles).
+      const double static_shift = (prev.phi0 - cur.phi0) / unroll_step[wi].first;
       // Features only where the window is seen now and, moved by the predicted rotation, will
       // still be seen in this frame.
       cv::Mat mask(prev.inner.size(), CV_8U, cv::Scalar(0));
@@ -1003,10 +1207,9 @@ struct Measurer::Impl {
       // Corners only inside the mask's bounding box (cornerMinEigenVal runs over all it is given).
       const cv::Rect area = cv::boundingRect(mask);
       if (area.width < 3 || area.height < 3) continue;
-      std::vector<cv::Point2f> a;
-      cv::goodFeaturesToTrack(prev.img(area), a, opt.flow_max_features, 0.01, 3, mask(area), 5);
+      const std::vector<cv::Point2f> a =
+          GoodFeatures(prev.img, mask, area, opt.flow_max_features, 0.01, 3);
       if (a.empty()) continue;
-      for (cv::Point2f& p : a) p += cv::Point2f(float(area.x), float(area.y));
       std::vector<cv::Point2f> b(a.size());
       for (std::size_t i = 0; i < a.size(); ++i)
         b[i] = cv::Point2f(a[i].x, a[i].y + float(row_shift));
@@ -1016,9 +1219,12 @@ struct Measurer::Impl {
       std::vector<float> err, err_back;
       cv::calcOpticalFlowPyrLK(prev.pyramid, cur.pyramid, a, b, st, err, win, opt.flow_levels, term,
                                cv::OPTFLOW_USE_INITIAL_FLOW);
+      // The backward track starts where the feature was (a consistent track comes straight back
+      // there) and needs no coarser level: half the cost of the forward one. On dataset1 and
+      // dataset3 the estimates moved within their noise (docs/measurements.md).
       std::vector<cv::Point2f> back = a;
-      cv::calcOpticalFlowPyrLK(cur.pyramid, prev.pyramid, b, back, st_back, err_back, win,
-                               opt.flow_levels, term, cv::OPTFLOW_USE_INITIAL_FLOW);
+      cv::calcOpticalFlowPyrLK(cur.pyramid, prev.pyramid, b, back, st_back, err_back, win, 0, term,
+                               cv::OPTFLOW_USE_INITIAL_FLOW);
       int track = 0;
       for (std::size_t i = 0; i < a.size(); ++i) {
         if (!st[i] || !st_back[i]) continue;
@@ -1026,6 +1232,14 @@ struct Measurer::Impl {
         // Far from the predicted motion: something that does not turn with the tread (a part
         // in front of it) or a neighbouring grouser.
         if (std::hypot(b[i].x - a[i].x, b[i].y - a[i].y - float(row_shift)) > opt.flow_gate_px)
+          continue;
+        // Nearer to standing still than to the predicted motion: a shadow or a part of the rover
+        // that moves with the axle but does not turn with the wheel. The gate alone lets such a
+        // point through whenever the wheel turns by less than the gate in a frame (an inner
+        // wheel at full steering), and a few of them stall the estimate of that wheel.
+        const double dy = double(b[i].y - a[i].y);
+        if (std::abs(row_shift - static_shift) > kStaticSeparation &&
+            std::abs(dy - static_shift) < std::abs(dy - row_shift))
           continue;
         const int bx = int(std::lround(b[i].x)), by = int(std::lround(b[i].y));
         if (bx < hw || by < hw || bx >= cur.img.cols - hw || by >= cur.img.rows - hw) continue;

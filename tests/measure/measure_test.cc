@@ -9,7 +9,9 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <map>
+#include <random>
 
 #include "optikin/core/error.h"
 #include "optikin/io/measurements_io.h"
@@ -317,25 +319,38 @@ TEST(Measure, CorrectionMarkerReportedExactlyWhenVisible) {
   std::printf("correction markers: %d agreeing decisions, %d visible\n", agree, seen);
 }
 
-// Flow between two frames of wheels spinning by `spin`, measured with a prediction whose wheel
-// angles are off by `seed_error` in the second frame; checks that each track stays on its
-// material point of the tread.
-void CheckFlow(double spin, double seed_error) {
+// Per wheel, the residual spin of each flow track between two frames of wheels spinning by
+// `spin` from `q0`, measured with a prediction whose wheel angles are off by `seed_error` in the
+// second frame: the change of the material angle (in the wheel frame) of the tread point under
+// its previous and current bearing, zero when the track stays on its material point. A frame at
+// q0 - spin comes first, so that the wheels have tracks and the measured frame is seeded by the
+// prediction (as when driving), not by the start-up search. `paint` changes every image the
+// same way (something that does not turn with the wheels).
+std::map<std::string, std::vector<double>> FlowResiduals(
+    std::vector<double> q0, double spin, double seed_error,
+    const std::function<void(Image*)>& paint = {}) {
   const sim::Renderer r(Rig().rover, Rig().camera, sim::RenderOptions());
   Measurer meas(Rig().rover, Rig().camera);
-  std::vector<double> q0 = {0, 0, 0, 0, 0.1, -0.1, 1.0, 1.0, 1.0, 1.0};
   std::vector<double> q1 = q0;
   for (int w = 6; w < 10; ++w) q1[std::size_t(w)] += spin;
   std::vector<double> predicted = q1;
   for (int w = 6; w < 10; ++w) predicted[std::size_t(w)] += seed_error;
-  meas.Measure(r.Render(q0.data(), {}, {}, 0), 0, q0.data());
-  const FrameMeasurements f = meas.Measure(r.Render(q1.data(), {}, {}, 1), 1, predicted.data());
-  // Each track: the tread point under its previous and current bearing, as wheel angles.
+  std::vector<double> q_before = q0;
+  for (int w = 6; w < 10; ++w) q_before[std::size_t(w)] -= spin;
+  Image im_before = r.Render(q_before.data(), {}, {}, 2), im0 = r.Render(q0.data(), {}, {}, 0),
+        im1 = r.Render(q1.data(), {}, {}, 1);
+  if (paint) {
+    paint(&im_before);
+    paint(&im0);
+    paint(&im1);
+  }
+  meas.Measure(im_before, 0, q_before.data());
+  meas.Measure(im0, 1, q0.data());
+  const FrameMeasurements f = meas.Measure(im1, 2, predicted.data());
   std::map<std::string, std::vector<double>> per_wheel;
   const auto& rover = Rig().rover;
   for (const Measurement* m : OfType(f, MeasurementType::kFlow)) {
-    const int j = rover.JointIndex(m->link_name);
-    ASSERT_GE(j, 0);
+    EXPECT_GE(rover.JointIndex(m->link_name), 0);
     auto material_angle = [&](const std::vector<double>& q, const Vec3d& b) {
       std::vector<Rigid3d> poses;
       kinematics::ForwardKinematics(rover, q.data(), &poses);
@@ -347,10 +362,17 @@ void CheckFlow(double spin, double seed_error) {
       const Vec3d p = o + t * d;
       return std::atan2(p[1], p[2]);
     };
-    // The same material point: its angle in the wheel frame must not change.
     const double d = material_angle(q1, m->obs.bearing) - material_angle(q0, m->bearing_prev);
     per_wheel[m->link_name].push_back(std::remainder(d, 2 * kPi));
   }
+  return per_wheel;
+}
+
+const std::vector<double> kFlowStart = {0, 0, 0, 0, 0.1, -0.1, 1.0, 1.0, 1.0, 1.0};
+
+// Each track stays on its material point of the tread.
+void CheckFlow(double spin, double seed_error) {
+  auto per_wheel = FlowResiduals(kFlowStart, spin, seed_error);
   EXPECT_EQ(per_wheel.size(), 4u);
   for (auto& [name, v] : per_wheel) {
     EXPECT_GE(v.size(), 30u) << name;
@@ -368,6 +390,63 @@ TEST(Measure, WheelFlowFollowsTheTread) { CheckFlow(0.12, 0.0); }
 // prediction keeps LK off the neighbouring grouser, and LK corrects a seed that is off by 0.03
 // rad (3 mm of tread).
 TEST(Measure, WheelFlowFollowsTheTreadFromAnInexactSeed) { CheckFlow(0.3, 0.03); }
+
+// A textured patch fixed in the image over each tread (a cable or a shadow that moves with the
+// axle, not with the wheel) while the wheels turn by 0.05 rad, under the 8-cell gate: its points
+// stand still, nearer to standing still than to the predicted motion, and are not tracked; and
+// its corners, far stronger than the tread's, do not set the features' floor (with the floor at
+// 1% of the strongest corner the front wheels kept no tracks at all).
+TEST(Measure, WheelFlowIgnoresWhatDoesNotTurnWithTheWheel) {
+  const auto& rover = Rig().rover;
+  std::vector<Rigid3d> poses;
+  kinematics::ForwardKinematics(rover, kFlowStart.data(), &poses);
+  std::vector<Vec2d> centres;  // per wheel: the tread point that faces the camera most
+  for (const char* name : {"wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr"}) {
+    const int l = rover.LinkIndex(name);
+    const double rr = rover.links[std::size_t(l)].wheel->radius;
+    double best = -1;
+    Vec2d best_uv;
+    for (int k = 0; k < 72; ++k) {
+      const double phi = 2 * kPi * k / 72;
+      const Vec3d p = rover.cam_from_mount *
+                      (poses[std::size_t(l)] * Vec3d(0, rr * std::sin(phi), rr * std::cos(phi)));
+      const Vec3d n = rover.cam_from_mount.R *
+                      (poses[std::size_t(l)].R * Vec3d(0, std::sin(phi), std::cos(phi)));
+      Vec2d uv;
+      if (n.dot(-p) / p.norm() > best && Rig().camera.Project(p, &uv)) {
+        best = n.dot(-p) / p.norm();
+        best_uv = uv;
+      }
+    }
+    centres.push_back(best_uv);
+  }
+  constexpr int kPatch = 20;  // px
+  std::vector<std::uint8_t> patch(kPatch * kPatch);
+  std::mt19937 rng(7);
+  for (std::uint8_t& v : patch) v = std::uint8_t(rng() % 256);
+  auto paint = [&](Image* im) {
+    for (const Vec2d& c : centres)
+      for (int y = 0; y < kPatch; ++y)
+        for (int x = 0; x < kPatch; ++x) {
+          const int u = int(c[0]) - kPatch / 2 + x, v = int(c[1]) - kPatch / 2 + y;
+          if (u < 0 || v < 0 || u >= im->width || v >= im->height) continue;
+          for (int ch = 0; ch < 3; ++ch)
+            im->rgb[(std::size_t(v) * std::size_t(im->width) + std::size_t(u)) * 3 +
+                    std::size_t(ch)] = patch[std::size_t(y * kPatch + x)];
+        }
+  };
+  const double spin = 0.05;
+  const auto per_wheel = FlowResiduals(kFlowStart, spin, 0.0, paint);
+  EXPECT_EQ(per_wheel.size(), 4u);
+  for (const auto& [name, v] : per_wheel) {
+    EXPECT_GE(v.size(), 25u) << name;
+    int static_tracks = 0;  // residual -spin: the point stood still while the tread turned
+    for (const double d : v) static_tracks += std::abs(d) > 0.5 * spin;
+    EXPECT_EQ(static_tracks, 0) << name << " of " << v.size() << " tracks";
+    std::printf("%s beside a fixed patch: %zu tracks, %d standing still\n", name.c_str(), v.size(),
+                static_tracks);
+  }
+}
 
 TEST(Measure, BadImagesGiveErrorsOrNothing) {
   Measurer meas(Rig().rover, Rig().camera);

@@ -2,6 +2,9 @@
 add_library(optikin_warnings INTERFACE)
 target_compile_options(optikin_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
                                                   -Wnon-virtual-dtor -Wno-unused-parameter)
+# No errno from the math library (nothing here reads it): sqrt becomes one instruction and loops
+# over it vectorise (the flow's corner scores, docs/measurements.md). Results are unchanged.
+target_compile_options(optikin_warnings INTERFACE -fno-math-errno)
 if(OPTIKIN_WERROR)
   target_compile_options(optikin_warnings INTERFACE -Werror)
 endif()
