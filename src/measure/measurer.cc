@@ -1034,12 +1034,13 @@ struct Measurer::Impl {
     return best_shift;
   }
 
-  // Shi-Tomasi corners, the rule of cv::goodFeaturesToTrack(img(area), ..., mask(area),
-  // blockSize 5): the smaller eigenvalue of the gradients' tensor (3 x 3 Sobel) summed over a
-  // 5 x 5 block; its 3 x 3 local maxima where the mask is set and at least `quality` times the
-  // largest; strongest first (ties to the upper left, so the choice is deterministic), each
-  // `min_dist` from those before, at most `max_count`. In integers and free of branches where
-  // it can be: OpenCV's version took twice as long on the treads.
+  // Shi-Tomasi corners by the rule of cv::goodFeaturesToTrack(img(area), ..., mask(area),
+  // blockSize 5) -- the smaller eigenvalue of the gradients' tensor (3 x 3 Sobel) summed over a
+  // 5 x 5 block; its 3 x 3 local maxima where the mask is set, off the area's outer ring;
+  // strongest first (ties to the upper left, so the choice is deterministic), each `min_dist`
+  // from those before, at most `max_count` -- but for the floor, `quality` times a strong corner
+  // rather than the strongest (below). In integers and free of branches where it can be:
+  // OpenCV's version took three times as long on the treads.
   static std::vector<cv::Point2f> GoodFeatures(const cv::Mat& img, const cv::Mat& mask,
                                                const cv::Rect& area, int max_count, double quality,
                                                double min_dist) {
