@@ -3,8 +3,10 @@
 #include <apriltag/apriltag.h>
 #include <apriltag/tag36h11.h>
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
+#include <bitset>
 #include <chrono>
 #include <cmath>
 #include <future>
@@ -83,6 +85,142 @@ struct Linearizer {
     }
   }
 };
+
+// --- Tracked tags without the detector ---------------------------------------------------------
+//
+// A tracked tag's four black-square edges are searched near their predicted lines in the
+// rectified view, each fitted as a straight line; the corners are the lines' intersections.
+// libapriltag's own refinement (refine_edges) works this way from the quads it finds; here the
+// prediction replaces finding the quads, which was most of the tags' time.
+
+// Bilinear sample of an 8-bit image, pixel centres at integer coordinates; -1 outside.
+inline double SampleBilinear(const cv::Mat& im, double x, double y) {
+  const double fx = std::floor(x), fy = std::floor(y);
+  const int x0 = int(fx), y0 = int(fy);
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= im.cols || y0 + 1 >= im.rows) return -1;
+  const double ax = x - fx, ay = y - fy;
+  const std::uint8_t* r0 = im.ptr<std::uint8_t>(y0) + x0;
+  const std::uint8_t* r1 = im.ptr<std::uint8_t>(y0 + 1) + x0;
+  return (1 - ay) * ((1 - ax) * r0[0] + ax * r0[1]) + ay * ((1 - ax) * r1[0] + ax * r1[1]);
+}
+
+struct EdgeLine {
+  Vec2d point = Vec2d::Zero();   // a point on the line (the edge points' centroid)
+  Vec2d normal = Vec2d::Zero();  // unit normal, towards the white border
+};
+
+// The edge from a to b (view pixels) within `range` pixels of that line, dark on the side
+// opposite `outward`: at each of the samples along its middle 80%, the centroid of the intensity
+// step along the normal (the derivative, ±1.5 px about its largest value, which must exceed
+// `min_step` grey levels per pixel); a total-least-squares line through those points, points
+// more than 3 robust sigmas (at least 0.3 px) off it dropped once. False when fewer than
+// `min_found` of the samples (and 6) find the edge.
+bool FitEdge(const cv::Mat& im, const Vec2d& a, const Vec2d& b, const Vec2d& outward, double range,
+             double min_step, double min_found, EdgeLine* line) {
+  const Vec2d d = b - a;
+  const double len = d.norm();
+  if (!(len > 4)) return false;
+  const int ns = std::clamp(int(len * 0.8 / 1.25), 8, 160);
+  constexpr double kStep = 0.5;
+  const int half = int(std::ceil(range / kStep)) + 2;  // profile samples each side
+  std::vector<Vec2d> pts;
+  pts.reserve(std::size_t(ns));
+  std::array<double, 64> g{}, dg{};
+  const int np = std::min(2 * half + 1, int(g.size()));
+  for (int s = 0; s < ns; ++s) {
+    const double alpha = 0.1 + 0.8 * (s + 0.5) / ns;
+    const Vec2d x0 = a + alpha * d;
+    bool ok = true;
+    for (int i = 0; i < np && ok; ++i) {
+      const double off = (i - half) * kStep;
+      g[std::size_t(i)] = SampleBilinear(im, x0[0] + off * outward[0], x0[1] + off * outward[1]);
+      ok = g[std::size_t(i)] >= 0;
+    }
+    if (!ok) continue;
+    int best = -1;
+    double best_d = min_step;
+    for (int i = 2; i < np - 2; ++i) {  // derivative over 1 px, per px
+      dg[std::size_t(i)] = g[std::size_t(i + 1)] - g[std::size_t(i - 1)];
+      const double off = (i - half) * kStep;
+      if (std::abs(off) <= range && dg[std::size_t(i)] > best_d) {
+        best_d = dg[std::size_t(i)];
+        best = i;
+      }
+    }
+    // A step at the end of the search may be the flank of one beyond it.
+    if (best < 0 || std::abs((best - half) * kStep) > range - kStep) continue;
+    double sw = 0, swo = 0;
+    for (int i = std::max(2, best - 3); i <= std::min(np - 3, best + 3); ++i) {
+      const double w = std::max(dg[std::size_t(i)], 0.0);
+      sw += w;
+      swo += w * (i - half) * kStep;
+    }
+    pts.push_back(x0 + (swo / sw) * outward);
+  }
+  auto fit = [&](const std::vector<Vec2d>& p, EdgeLine* l) {
+    Vec2d m = Vec2d::Zero();
+    for (const Vec2d& q : p) m += q;
+    m /= double(p.size());
+    Mat2d S = Mat2d::Zero();
+    for (const Vec2d& q : p) S += (q - m) * (q - m).transpose();
+    Eigen::SelfAdjointEigenSolver<Mat2d> es(S);
+    Vec2d n = es.eigenvectors().col(0);
+    if (n.dot(outward) < 0) n = -n;
+    l->point = m;
+    l->normal = n;
+  };
+  const std::size_t need = std::max<std::size_t>(6, std::size_t(std::ceil(min_found * ns)));
+  if (pts.size() < need) return false;
+  fit(pts, line);
+  std::vector<double> r(pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    r[i] = std::abs(line->normal.dot(pts[i] - line->point));
+  std::vector<double> sorted = r;
+  std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
+  const double tol = std::max(0.3, 3 * 1.4826 * sorted[sorted.size() / 2]);
+  std::vector<Vec2d> kept;
+  kept.reserve(pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    if (r[i] <= tol) kept.push_back(pts[i]);
+  if (kept.size() < need) return false;
+  if (kept.size() < pts.size()) fit(kept, line);
+  return true;
+}
+
+// Where two lines cross; false when they are within ~6 degrees of parallel.
+bool Intersect(const EdgeLine& l1, const EdgeLine& l2, Vec2d* x) {
+  Mat2d A;
+  A.row(0) = l1.normal.transpose();
+  A.row(1) = l2.normal.transpose();
+  const double det = A.determinant();
+  if (!(std::abs(det) > 0.1)) return false;
+  *x = A.inverse() * Vec2d(l1.normal.dot(l1.point), l2.normal.dot(l2.point));
+  return true;
+}
+
+// The homography from libapriltag's tag coordinates ([-1, 1]², the black square's outline;
+// corner k of TagCorners at (-1, 1), (1, 1), (1, -1), (-1, -1)) to view pixels through q.
+Mat3d TagHomography(const std::array<Vec2d, 4>& q) {
+  static constexpr double kTag[4][2] = {{-1, 1}, {1, 1}, {1, -1}, {-1, -1}};
+  Eigen::Matrix<double, 8, 8> A;
+  Eigen::Matrix<double, 8, 1> rhs;
+  for (int k = 0; k < 4; ++k) {
+    const double X = kTag[k][0], Y = kTag[k][1], u = q[std::size_t(k)][0], v = q[std::size_t(k)][1];
+    A.row(2 * k) << X, Y, 1, 0, 0, 0, -u * X, -u * Y;
+    A.row(2 * k + 1) << 0, 0, 0, X, Y, 1, -v * X, -v * Y;
+    rhs[2 * k] = u;
+    rhs[2 * k + 1] = v;
+  }
+  const Eigen::Matrix<double, 8, 1> h = A.partialPivLu().solve(rhs);
+  Mat3d H;
+  H << h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], 1;
+  return H;
+}
+
+inline Vec2d ApplyHomography(const Mat3d& H, double x, double y) {
+  const Vec3d p = H * Vec3d(x, y, 1);
+  return Vec2d(p[0] / p[2], p[1] / p[2]);
+}
 
 }  // namespace
 
@@ -169,10 +307,10 @@ struct Measurer::Impl {
 
   // Corner noise in view pixels from the detection's contrast and size: edge noise averages
   // down along the edge; a floor for what the fit cannot resolve.
-  double CornerSigma(double contrast, double edge_px) const {
+  double CornerSigma(double contrast, double edge_px, double floor_px) const {
     const double c = std::max(contrast, 0.02);
     const double noise = 0.01 / (c * std::sqrt(std::max(edge_px, 4.0)));  // 8-bit noise ~1.5 DN
-    return std::sqrt(opt.tag_sigma_floor_px * opt.tag_sigma_floor_px + noise * noise);
+    return std::sqrt(floor_px * floor_px + noise * noise);
   }
 
   void AddCorner(const TagInfo& t, int k, const Vec3d& bearing, const Mat2d& cov,
@@ -222,6 +360,7 @@ struct Measurer::Impl {
   // in between (the mapping is smooth: under 0.01 px of error at this step), directly where a
   // node does not project. Cells that do not project get (-10, -10).
   static constexpr int kGridStep = 4;
+  static constexpr double kFitViewMargin = 0.15;  // a tracked tag's view for FitTag
   template <typename F>
   void ProjectGrid(int rows, int cols, F&& point, cv::Mat* mx, cv::Mat* my) const {
     const int gr = (rows - 1) / kGridStep + 2, gc = (cols - 1) / kGridStep + 2;
@@ -315,17 +454,20 @@ struct Measurer::Impl {
         if (in_front) half = std::max({half, std::abs(p.x() / p.z()), std::abs(p.y() / p.z())});
       }
       if (!in_front) continue;  // a tag spanning half the sphere: no pinhole view holds it
-      v.n = std::clamp(int(std::ceil(2 * (1 + opt.tag_view_margin) * half * v.f)) + 8, 24, 400);
-      v.c = 0.5 * (v.n - 1);
-      cv::Mat mx, my;
-      ProjectGrid(
-          v.n, v.n, [&](double px, double py) { return v.Ray(px, py); }, &mx, &my);
-      cv::Mat patch = Resample(rgb, mx, my, true);
-      {
-        // Beyond the predicted outline of the tag's white border grown by the gate, nothing can
-        // be this tag (a corner out there is rejected below): blanked, the detector finds no
-        // edges to cluster and fit there. Measured: the tags 1.7x faster, corners the same to
-        // the last digit (docs/measurements.md).
+      // The view's pixels (linear grey), `margin` beyond the tag's outline. With `blank`, beyond
+      // the predicted outline of the tag's white border grown by the gate, where nothing can be
+      // this tag (a corner out there is rejected below), it is blanked: the detector then finds
+      // no edges to cluster and fit there. Measured: the detector 1.7x faster, corners the same
+      // to the last digit (docs/measurements.md).
+      cv::Mat patch;
+      auto make_view = [&](double margin, bool blank) {
+        v.n = std::clamp(int(std::ceil(2 * (1 + margin) * half * v.f)) + 8, 24, 400);
+        v.c = 0.5 * (v.n - 1);
+        cv::Mat mx, my;
+        ProjectGrid(
+            v.n, v.n, [&](double px, double py) { return v.Ray(px, py); }, &mx, &my);
+        patch = Resample(rgb, mx, my, true);
+        if (!blank) return;
         std::vector<cv::Point> outline;
         for (const Vec3d& c : TagCorners(t.size * 10.0 / 8.0)) {
           const Vec3d p = v.R.transpose() * (cam_from_tag * c);
@@ -338,7 +480,53 @@ struct Measurer::Impl {
         cv::dilate(keep, keep,
                    cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * grow + 1, 2 * grow + 1)));
         patch.setTo(cv::Scalar(255), ~keep);
+      };
+      // The tag's corners in view pixels: checked against the prediction, with their noise
+      // from the tag's contrast and size, then through the view to bearings.
+      auto emit = [&](const std::array<Vec2d, 4>& q, double contrast, double floor_px) {
+        std::array<Vec3d, 4> rays;
+        for (int k = 0; k < 4; ++k) {
+          rays[std::size_t(k)] = v.Ray(q[std::size_t(k)][0], q[std::size_t(k)][1]);
+          Vec2d a, b;
+          cam.Project(rays[std::size_t(k)], &a);
+          cam.Project(pred[std::size_t(k)], &b);
+          if (!((a - b).norm() <= opt.tag_gate_px)) return false;
+        }
+        const double sigma = CornerSigma(contrast, (q[0] - q[1]).norm(), floor_px);
+        for (int k = 0; k < 4; ++k) {
+          // View pixel -> tangent plane at the corner's bearing.
+          const Vec3d b = rays[std::size_t(k)];
+          const double e = 0.5;
+          const Vec3d bu = v.Ray(q[std::size_t(k)][0] + e, q[std::size_t(k)][1]);
+          const Vec3d bv = v.Ray(q[std::size_t(k)][0], q[std::size_t(k)][1] + e);
+          const Mat32d B = camera::TangentBasis(b);
+          Mat2d M;
+          M.col(0) = B.transpose() * (bu - b) / e;
+          M.col(1) = B.transpose() * (bv - b) / e;
+          AddCorner(t, k, b, sigma * sigma * M * M.transpose(), &fm->measurements);
+        }
+        return true;
+      };
+      if (opt.tag_fit_edges) {
+        // The fit reads the black square, the white border and a few pixels beyond: a view
+        // just larger than the tag (a third of the pixels of the detector's).
+        make_view(kFitViewMargin, false);
+        std::array<Vec2d, 4> pred_view;
+        for (int k = 0; k < 4; ++k) {
+          const Vec3d p = v.R.transpose() * pred[std::size_t(k)];
+          pred_view[std::size_t(k)] = Vec2d(v.f * p.x() / p.z() + v.c, v.f * p.y() / p.z() + v.c);
+        }
+        std::array<Vec2d, 4> q;
+        double contrast = 0;
+        if (FitTag(patch, t.id, pred_view, &q, &contrast)) {
+          if (!emit(q, contrast, opt.tag_sigma_floor_px)) ++fm->tags_rejected;
+          continue;
+        }
       }
+      // No fit (the prediction too far off, an edge not found, the code not this tag's): the
+      // detector in the view.
+      ++fm->tags_by_detector;
+      make_view(opt.tag_view_margin, true);
       image_u8_t im{patch.cols, patch.rows, int(patch.step), patch.data};
       zarray_t* found = apriltag_detector_detect(local, &im);
       for (int i = 0; i < zarray_size(found); ++i) {
@@ -348,23 +536,7 @@ struct Measurer::Impl {
           ++fm->tags_rejected;
           continue;
         }
-        // Corners back through the view; each must land near its prediction.
-        std::array<Vec3d, 4> rays;
-        bool agree = true;
-        for (int k = 0; k < 4; ++k) {
-          rays[std::size_t(k)] = v.Ray(d->p[k][0] - 0.5, d->p[k][1] - 0.5);
-          Vec2d a, b;
-          cam.Project(rays[std::size_t(k)], &a);
-          cam.Project(pred[std::size_t(k)], &b);
-          agree = agree && (a - b).norm() <= opt.tag_gate_px;
-        }
-        if (!agree) {
-          ++fm->tags_rejected;
-          continue;
-        }
         // Contrast (linear) between the white border and the black square, along the edges.
-        double white = 0, black = 0;
-        int nw = 0, nb = 0;
         matd_t* H = d->H;
         auto sample = [&](double tx, double ty) {  // tag coordinates in [-1, 1] at the black edge
           const double X = MATD_EL(H, 0, 0) * tx + MATD_EL(H, 0, 1) * ty + MATD_EL(H, 0, 2);
@@ -374,38 +546,107 @@ struct Measurer::Impl {
           if (px < 0 || py < 0 || px >= patch.cols || py >= patch.rows) return -1.0;
           return double(patch.at<std::uint8_t>(py, px));
         };
-        // Black border cells sit at +-0.875 in tag coordinates, the white border at +-1.125.
-        for (double s = -0.75; s <= 0.76; s += 0.25) {
-          for (const double side : {-1.0, 1.0}) {
-            for (const double r : {0.875, 1.125}) {
-              for (const double val : {sample(s, side * r), sample(side * r, s)}) {
-                if (val < 0) continue;
-                (r < 1 ? black : white) += val;
-                ++(r < 1 ? nb : nw);
-              }
-            }
-          }
-        }
-        const double contrast = (nw && nb) ? (white / nw - black / nb) / 255.0 : 0.0;
-        const double edge_px =
-            (Vec2d(d->p[0][0], d->p[0][1]) - Vec2d(d->p[1][0], d->p[1][1])).norm();
-        const double sigma = CornerSigma(contrast, edge_px);
-        for (int k = 0; k < 4; ++k) {
-          // View pixel -> tangent plane at the corner's bearing.
-          const Vec3d b = rays[std::size_t(k)];
-          const double e = 0.5;
-          const Vec3d bu = v.Ray(d->p[k][0] - 0.5 + e, d->p[k][1] - 0.5);
-          const Vec3d bv = v.Ray(d->p[k][0] - 0.5, d->p[k][1] - 0.5 + e);
-          const Mat32d B = camera::TangentBasis(b);
-          Mat2d M;
-          M.col(0) = B.transpose() * (bu - b) / e;
-          M.col(1) = B.transpose() * (bv - b) / e;
-          AddCorner(t, k, b, sigma * sigma * M * M.transpose(), &fm->measurements);
+        double white = 0, black = 0;
+        BorderLevels(sample, &white, &black);
+        std::array<Vec2d, 4> q;
+        for (int k = 0; k < 4; ++k) q[std::size_t(k)] = Vec2d(d->p[k][0] - 0.5, d->p[k][1] - 0.5);
+        if (!emit(q, (white - black) / 255.0, opt.tag_sigma_detector_floor_px)) {
+          ++fm->tags_rejected;
+          continue;
         }
         break;
       }
       apriltag_detections_destroy(found);
     }
+  }
+
+  // Mean grey level of the white border and of the black square along the tag's edges, from
+  // `sample(tx, ty)` at tag coordinates ([-1, 1] the black square; negative: outside the view):
+  // the black border cells sit at ±0.875, the white border at ±1.125. -1 when none sampled.
+  template <typename F>
+  static void BorderLevels(F&& sample, double* white, double* black) {
+    double sw = 0, sb = 0;
+    int nw = 0, nb = 0;
+    for (double s = -0.75; s <= 0.76; s += 0.25) {
+      for (const double side : {-1.0, 1.0}) {
+        for (const double r : {0.875, 1.125}) {
+          for (const double val : {sample(s, side * r), sample(side * r, s)}) {
+            if (val < 0) continue;
+            (r < 1 ? sb : sw) += val;
+            ++(r < 1 ? nb : nw);
+          }
+        }
+      }
+    }
+    *white = nw ? sw / nw : -1;
+    *black = nb ? sb / nb : -1;
+  }
+
+  // A tracked tag's corners in its view (pixel centres at integers) from the predicted ones:
+  // the four edges searched within ~a cell of their predicted lines and fitted, then once more
+  // within 1.5 px of the fitted lines; the corners are the lines' intersections. The tag's 36
+  // bits, read through those corners against the middle of the border's two levels, must be
+  // this tag's code within one bit (the detector's rule here). `contrast`: white border minus
+  // black square, linear, in [0, 1].
+  bool FitTag(const cv::Mat& patch, int id, const std::array<Vec2d, 4>& pred,
+              std::array<Vec2d, 4>* q, double* contrast) const {
+    constexpr double kMinStep = 8;  // grey levels per pixel: an edge, not noise or shading
+    if (id < 0 || std::uint32_t(id) >= family->ncodes) return false;
+    std::array<Vec2d, 4> c = pred;
+    double perimeter = 0;
+    for (int k = 0; k < 4; ++k)
+      perimeter += (c[std::size_t((k + 1) % 4)] - c[std::size_t(k)]).norm();
+    const double cell = perimeter / 32;  // the black square is 8 cells wide
+    // Searched within ~a cell of the prediction first, then within 1.5 px of the last fit until
+    // the corners stop moving; 80% of each edge must be found in the end.
+    constexpr int kMaxPasses = 5;
+    bool converged = false;
+    for (int pass = 0; pass < kMaxPasses && !converged; ++pass) {
+      const double range = pass == 0 ? std::clamp(0.9 * cell, 1.5, 4.0) : 1.5;
+      const double min_found = pass == 0 ? 0.6 : 0.8;
+      const Vec2d centre = 0.25 * (c[0] + c[1] + c[2] + c[3]);
+      std::array<EdgeLine, 4> lines;
+      for (int e = 0; e < 4; ++e) {
+        const Vec2d& a = c[std::size_t(e)];
+        const Vec2d& b = c[std::size_t((e + 1) % 4)];
+        Vec2d n(b.y() - a.y(), a.x() - b.x());
+        n.normalize();
+        if (n.dot(0.5 * (a + b) - centre) < 0) n = -n;
+        if (!FitEdge(patch, a, b, n, range, kMinStep, min_found, &lines[std::size_t(e)]))
+          return false;
+      }
+      double moved = 0;
+      for (int k = 0; k < 4; ++k) {
+        Vec2d x;
+        if (!Intersect(lines[std::size_t((k + 3) % 4)], lines[std::size_t(k)], &x)) return false;
+        moved = std::max(moved, (x - c[std::size_t(k)]).norm());
+        c[std::size_t(k)] = x;
+      }
+      converged = pass > 0 && moved < 0.05;  // below the corners' noise (~0.03 px RMS)
+    }
+    if (!converged) return false;
+    const Mat3d H = TagHomography(c);
+    auto sample = [&](double tx, double ty) {
+      const Vec2d p = ApplyHomography(H, tx, ty);
+      return SampleBilinear(patch, p[0], p[1]);
+    };
+    double white = 0, black = 0;
+    BorderLevels(sample, &white, &black);
+    if (!(white - black > 2 * kMinStep)) return false;
+    const double threshold = 0.5 * (white + black);
+    std::uint64_t code = 0;
+    const int wb = family->width_at_border;
+    for (std::uint32_t i = 0; i < family->nbits; ++i) {
+      const double tx = 2 * ((family->bit_x[i] + 0.5) / wb - 0.5);
+      const double ty = 2 * ((family->bit_y[i] + 0.5) / wb - 0.5);
+      const double val = sample(tx, ty);
+      if (val < 0) return false;
+      code = (code << 1) | std::uint64_t(val > threshold);
+    }
+    if (std::bitset<64>(code ^ family->codes[id]).count() > 1) return false;
+    *q = c;
+    *contrast = (white - black) / 255.0;
+    return true;
   }
 
   // --- colour markers --------------------------------------------------------------------
@@ -1387,6 +1628,7 @@ struct Measurer::Impl {
                              std::make_move_iterator(side.measurements.begin()),
                              std::make_move_iterator(side.measurements.end()));
       fm.tags_rejected += side.tags_rejected;
+      fm.tags_by_detector += side.tags_by_detector;
       fm.markers_dropped += side.markers_dropped;
       times.tags_ms = side.times.tags_ms;
       times.colour_ms = side.times.colour_ms;

@@ -86,6 +86,114 @@ TEST(Measure, TrackedTagCornersLandOnTheTruth) {
   EXPECT_LT(worst, 0.5);
 }
 
+// Corner errors [px] of the tracked tags over the three states, measured from `predicted(k)`,
+// and how many tags went to the detector.
+struct TrackedErrors {
+  double rms = 0, worst = 0;
+  int corners = 0, by_detector = 0, rejected = 0;
+};
+TrackedErrors TrackFrom(const MeasureOptions& o,
+                        const std::function<std::vector<double>(std::size_t)>& predicted) {
+  const sim::Renderer r(Rig().rover, Rig().camera, sim::RenderOptions());
+  Measurer meas(Rig().rover, Rig().camera, o);
+  TrackedErrors e;
+  double sum2 = 0;
+  for (std::size_t k = 0; k < kStates.size(); ++k) {
+    const Image im = r.Render(kStates[k].data(), {}, {}, k);
+    meas.Reset();
+    const std::vector<double> q = predicted(k);
+    const FrameMeasurements f = meas.Measure(im, 0, q.data());
+    const auto truth = Truth(kStates[k].data());
+    for (const Measurement* m : OfType(f, MeasurementType::kTagCorner)) {
+      const double err = PixelError(*m, truth.at(m->id));
+      sum2 += err * err;
+      e.worst = std::max(e.worst, err);
+      ++e.corners;
+    }
+    e.by_detector += f.tags_by_detector;
+    e.rejected += f.tags_rejected;
+  }
+  e.rms = std::sqrt(sum2 / std::max(1, e.corners));
+  return e;
+}
+
+TEST(Measure, TrackedTagEdgesFittedFromAnInexactPredictionAndCloserThanTheDetector) {
+  // The axles rolled by 0.01 rad and raised by 2 mm from the truth: the tags' corners predicted
+  // ~1-2 px off.
+  auto off = [](std::size_t k) {
+    std::vector<double> q = kStates[k];
+    q[0] += 0.01;
+    q[1] += 0.002;
+    q[2] -= 0.01;
+    q[3] -= 0.002;
+    return q;
+  };
+  const TrackedErrors fit = TrackFrom(MeasureOptions(), off);
+  MeasureOptions by_detector;
+  by_detector.tag_fit_edges = false;
+  const TrackedErrors det = TrackFrom(by_detector, off);
+  std::printf(
+      "from an inexact prediction: fitted edges RMS %.3f px (max %.3f, %d corners, %d "
+      "tags by the detector); detector RMS %.3f px (max %.3f, %d corners)\n",
+      fit.rms, fit.worst, fit.corners, fit.by_detector, det.rms, det.worst, det.corners);
+  EXPECT_EQ(fit.corners, 48);
+  EXPECT_EQ(fit.by_detector, 0) << "every tag fitted without libapriltag";
+  EXPECT_LT(fit.rms, 0.06);
+  EXPECT_LT(fit.worst, 0.15);
+  EXPECT_EQ(det.corners, 48);
+  EXPECT_EQ(det.by_detector, 12);
+  EXPECT_LT(fit.rms, 0.7 * det.rms) << "the fitted corners are the better ones";
+}
+
+TEST(Measure, TrackedTagFarFromItsPredictionIsFoundByTheDetector) {
+  // 0.06 rad of roll off: the tags' corners predicted 3.7-7.2 px away, mostly beyond the edge
+  // search, yet inside the 10 px gate.
+  auto off = [](std::size_t k) {
+    std::vector<double> q = kStates[k];
+    q[0] += 0.06;
+    q[2] -= 0.06;
+    return q;
+  };
+  double nearest = 1e9, farthest = 0;  // how far the prediction puts the tags' corners
+  for (std::size_t k = 0; k < kStates.size(); ++k) {
+    const auto truth = Truth(kStates[k].data());
+    for (const auto& [id, m] : Truth(off(k).data())) {
+      if (m.type != MeasurementType::kTagCorner) continue;
+      const double d = (m.pixel - truth.at(id).pixel).norm();
+      nearest = std::min(nearest, d);
+      farthest = std::max(farthest, d);
+    }
+  }
+  ASSERT_GT(nearest, 3.0);
+  ASSERT_LT(farthest, MeasureOptions().tag_gate_px);
+  const TrackedErrors e = TrackFrom(MeasureOptions(), off);
+  std::printf(
+      "far from the prediction (corners %.1f-%.1f px off): RMS %.3f px, %d corners, %d "
+      "tags by the detector, %d rejected\n",
+      nearest, farthest, e.rms, e.corners, e.by_detector, e.rejected);
+  EXPECT_GE(e.by_detector, 10) << "of the 12 tags";
+  EXPECT_GE(e.corners, 40);
+  EXPECT_LT(e.rms, 0.15) << "wherever they came from, the corners are right";
+}
+
+TEST(Measure, TagWhoseCodeIsNotTheRoverFilesIdIsNotReported) {
+  // The rover file's front-axle tags swapped: each predicted tag carries the other's code.
+  io::RoverSetup swapped = Rig();
+  for (auto& link : swapped.rover.links)
+    for (auto& t : link.tags) t.id = t.id == 0 ? 1 : t.id == 1 ? 0 : t.id;
+  const sim::Renderer r(Rig().rover, Rig().camera, sim::RenderOptions());
+  Measurer meas(swapped.rover, swapped.camera);
+  const Image im = r.Render(kStates[1].data(), {}, {}, 1);
+  const FrameMeasurements f = meas.Measure(im, 0, kStates[1].data());
+  int front = 0, rear = 0;
+  for (const Measurement* m : OfType(f, MeasurementType::kTagCorner))
+    ++(m->id[0] == '0' || m->id[0] == '1' ? front : rear);
+  EXPECT_EQ(front, 0) << "a tag that reads as another id is not this one";
+  EXPECT_EQ(rear, 8);
+  EXPECT_EQ(f.tags_by_detector, 2) << "the fit refused both; the detector found the wrong ids";
+  EXPECT_GE(f.tags_rejected, 2);
+}
+
 TEST(Measure, FullFrameDetectionFindsEveryTagWithItsId) {
   const sim::Renderer r(Rig().rover, Rig().camera, sim::RenderOptions());
   Measurer meas(Rig().rover, Rig().camera);

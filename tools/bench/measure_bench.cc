@@ -46,7 +46,7 @@ const Frames& Rendered() {
 void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, MeasurementType type) {
   const Frames& f = Rendered();
   Measurer meas(f.setup.rover, f.setup.camera, o);
-  std::size_t k = 0, count = 0, frames = 0;
+  std::size_t k = 0, count = 0, frames = 0, by_detector = 0;
   double err2 = 0, nees = 0;
   std::size_t nerr = 0;
   MeasureTimes sum;
@@ -57,6 +57,7 @@ void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, Measu
         meas.Measure(f.images[i], TimestampNs(i), predicted ? f.states[i].data() : nullptr);
     state.PauseTiming();
     ++frames;
+    by_detector += std::size_t(fm.tags_by_detector);
     sum.tags_ms += fm.times.tags_ms;
     sum.colour_ms += fm.times.colour_ms;
     sum.treads_ms += fm.times.treads_ms;
@@ -82,6 +83,9 @@ void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, Measu
       double(state.iterations()), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   const double n = double(std::max<std::size_t>(1, frames));
   state.counters["per_frame"] = double(count) / n;
+  // Tracked tags that needed libapriltag (their edges not fitted from the prediction).
+  if (type == MeasurementType::kTagCorner && predicted)
+    state.counters["by_detector"] = double(by_detector) / n;
   // Each stage's own time (the Measurer's clocks), when it ran [ms].
   for (const auto& [name, ms] : {std::pair{"tags_ms", sum.tags_ms},
                                  {"colour_ms", sum.colour_ms},
@@ -107,6 +111,12 @@ MeasureOptions Only(bool tags, bool colour, bool correction, bool flow) {
 void BM_TagsTracked(benchmark::State& s) {
   Run(s, Only(true, false, false, false), true, MeasurementType::kTagCorner);
 }
+// The same tracked tags with libapriltag in every view (MeasureOptions::tag_fit_edges = false).
+void BM_TagsTrackedByDetector(benchmark::State& s) {
+  MeasureOptions o = Only(true, false, false, false);
+  o.tag_fit_edges = false;
+  Run(s, o, true, MeasurementType::kTagCorner);
+}
 void BM_TagsFullFrameDecimate2(benchmark::State& s) {
   Run(s, Only(true, false, false, false), false, MeasurementType::kTagCorner);
 }
@@ -124,6 +134,7 @@ void BM_AllMeasurements(benchmark::State& s) {
 }
 
 BENCHMARK(BM_TagsTracked)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TagsTrackedByDetector)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_TagsFullFrameDecimate2)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ColourMarkers)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CorrectionMarkers)->Unit(benchmark::kMillisecond);

@@ -26,8 +26,14 @@ struct MeasureOptions {
   // (corners still refined on the full view): the tags 1.6x faster, but corners 0.080 px RMS
   // instead of 0.076 and, on `dataset3`, axle heights biased by +0.008 mm (docs/measurements.md).
   double tag_view_decimate = 1.0;
-  double tag_gate_px = 10;           // a tracked corner this far from its prediction is rejected
-  double tag_sigma_floor_px = 0.05;  // corner noise floor, in the rectified view's pixels
+  // Tracked tags: their edges fitted near the predicted ones and the code checked, no detector
+  // (libapriltag runs in the view only when that fails). false: libapriltag in every view.
+  bool tag_fit_edges = true;
+  double tag_gate_px = 10;  // a tracked corner this far from its prediction is rejected
+  // Corner noise floor in the rectified view's pixels: fitted edges (tag_fit_edges), and
+  // libapriltag's corners (docs/measurements.md).
+  double tag_sigma_floor_px = 0.02;
+  double tag_sigma_detector_floor_px = 0.05;
   double tag_sigma_full_frame_px = 0.4;  // corner sigma from full-frame (raw fisheye) detection
   // Colour markers.
   double colour_gate_px = 14;       // search window beyond the predicted marker outline
