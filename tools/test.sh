@@ -20,7 +20,7 @@ if [ "${1:-}" = "--sanitize" ]; then
   # for their figures in the Release run; under the sanitizers they cost over a third of the
   # suite's time, and the code they drive runs here in the other tests (docs/development.md).
   ctest --output-on-failure -j"$(nproc)" \
-    -E '^(Cli\.(BenchPrintsTheStagesAsOneJsonObject|CalibrateWritesARoverFileThatRemovesTheOffsets|ReplayComparesBothMethodsWithTheReference|DemoRendersTheSampleOnceAndReplaysIt|EstimateWritesOneRowPerFrameForBothMethods|MeasureWritesOneLinePerFrameAndSkipsACorruptFrame)|Measure\.(CorrectionMarkerReportedExactlyWhenVisible|TrackedTagCornersLandOnTheTruth|ColourMarkersLandOnTheirCentres|WheelFlowFollowsTheTreadFromAnInexactSeed|WheelFlowIgnoresWhatDoesNotTurnWithTheWheel)|Renderer\.(TagCornersLandWhereTheModelsProjectThem|ColourMarkersLandWhereTheModelsProjectThem)|JointEstimator\.NoisyMeasurementsLandInsideTheReportedCovariance|Calibrate\.NoisyDataLandInsideTheReportedUncertainty)$'
+    -E '^(Cli\.(BenchPrintsTheStagesAsOneJsonObject|CalibrateWritesARoverFileThatRemovesTheOffsets|ReplayComparesBothMethodsWithTheReference|DemoRendersTheSampleOnceAndReplaysIt|EstimateWritesOneRowPerFrameForBothMethods|MeasureWritesOneLinePerFrameAndSkipsACorruptFrame)|Measure\.(CorrectionMarkerReportedExactlyWhenVisible|TrackedTagCornersLandOnTheTruth|TrackedTagEdgesFittedFromAnInexactPredictionAndCloserThanTheDetector|ColourMarkersLandOnTheirCentres|WheelFlowFollowsTheTreadFromAnInexactSeed|WheelFlowIgnoresWhatDoesNotTurnWithTheWheel)|Renderer\.(TagCornersLandWhereTheModelsProjectThem|ColourMarkersLandWhereTheModelsProjectThem)|JointEstimator\.NoisyMeasurementsLandInsideTheReportedCovariance|Calibrate\.NoisyDataLandInsideTheReportedUncertainty)$'
 else
   ctest --output-on-failure -j"$(nproc)"
 fi

@@ -86,93 +86,86 @@ TEST(Measure, TrackedTagCornersLandOnTheTruth) {
   EXPECT_LT(worst, 0.5);
 }
 
-// Corner errors [px] of the tracked tags over the three states, measured from `predicted(k)`,
-// and how many tags went to the detector.
+// Corner errors [px] of the tracked tags in a frame rendered at kStates[1], measured with each of
+// `options` from `predicted`, and how many tags went to the detector. One frame: rendering is
+// most of the time, and these run under the sanitizers too.
 struct TrackedErrors {
   double rms = 0, worst = 0;
   int corners = 0, by_detector = 0, rejected = 0;
 };
-TrackedErrors TrackFrom(const MeasureOptions& o,
-                        const std::function<std::vector<double>(std::size_t)>& predicted) {
+std::vector<TrackedErrors> TrackFrom(const std::vector<MeasureOptions>& options,
+                                     const std::vector<double>& predicted) {
   const sim::Renderer r(Rig().rover, Rig().camera, sim::RenderOptions());
-  Measurer meas(Rig().rover, Rig().camera, o);
-  TrackedErrors e;
-  double sum2 = 0;
-  for (std::size_t k = 0; k < kStates.size(); ++k) {
-    const Image im = r.Render(kStates[k].data(), {}, {}, k);
-    meas.Reset();
-    const std::vector<double> q = predicted(k);
-    const FrameMeasurements f = meas.Measure(im, 0, q.data());
-    const auto truth = Truth(kStates[k].data());
+  const Image im = r.Render(kStates[1].data(), {}, {}, 1);
+  const auto truth = Truth(kStates[1].data());
+  std::vector<TrackedErrors> out;
+  for (const MeasureOptions& o : options) {
+    Measurer meas(Rig().rover, Rig().camera, o);
+    const FrameMeasurements f = meas.Measure(im, 0, predicted.data());
+    TrackedErrors e;
+    double sum2 = 0;
     for (const Measurement* m : OfType(f, MeasurementType::kTagCorner)) {
       const double err = PixelError(*m, truth.at(m->id));
       sum2 += err * err;
       e.worst = std::max(e.worst, err);
       ++e.corners;
     }
-    e.by_detector += f.tags_by_detector;
-    e.rejected += f.tags_rejected;
+    e.by_detector = f.tags_by_detector;
+    e.rejected = f.tags_rejected;
+    e.rms = std::sqrt(sum2 / std::max(1, e.corners));
+    out.push_back(e);
   }
-  e.rms = std::sqrt(sum2 / std::max(1, e.corners));
-  return e;
+  return out;
 }
 
 TEST(Measure, TrackedTagEdgesFittedFromAnInexactPredictionAndCloserThanTheDetector) {
   // The axles rolled by 0.01 rad and raised by 2 mm from the truth: the tags' corners predicted
   // ~1-2 px off.
-  auto off = [](std::size_t k) {
-    std::vector<double> q = kStates[k];
-    q[0] += 0.01;
-    q[1] += 0.002;
-    q[2] -= 0.01;
-    q[3] -= 0.002;
-    return q;
-  };
-  const TrackedErrors fit = TrackFrom(MeasureOptions(), off);
+  std::vector<double> off = kStates[1];
+  off[0] += 0.01;
+  off[1] += 0.002;
+  off[2] -= 0.01;
+  off[3] -= 0.002;
   MeasureOptions by_detector;
   by_detector.tag_fit_edges = false;
-  const TrackedErrors det = TrackFrom(by_detector, off);
+  const std::vector<TrackedErrors> e = TrackFrom({MeasureOptions(), by_detector}, off);
+  const TrackedErrors &fit = e[0], &det = e[1];
   std::printf(
       "from an inexact prediction: fitted edges RMS %.3f px (max %.3f, %d corners, %d "
       "tags by the detector); detector RMS %.3f px (max %.3f, %d corners)\n",
       fit.rms, fit.worst, fit.corners, fit.by_detector, det.rms, det.worst, det.corners);
-  EXPECT_EQ(fit.corners, 48);
+  EXPECT_EQ(fit.corners, 16);
   EXPECT_EQ(fit.by_detector, 0) << "every tag fitted without libapriltag";
   EXPECT_LT(fit.rms, 0.06);
   EXPECT_LT(fit.worst, 0.15);
-  EXPECT_EQ(det.corners, 48);
-  EXPECT_EQ(det.by_detector, 12);
+  EXPECT_EQ(det.corners, 16);
+  EXPECT_EQ(det.by_detector, 4);
   EXPECT_LT(fit.rms, 0.7 * det.rms) << "the fitted corners are the better ones";
 }
 
 TEST(Measure, TrackedTagFarFromItsPredictionIsFoundByTheDetector) {
-  // 0.06 rad of roll off: the tags' corners predicted 3.7-7.2 px away, mostly beyond the edge
-  // search, yet inside the 10 px gate.
-  auto off = [](std::size_t k) {
-    std::vector<double> q = kStates[k];
-    q[0] += 0.06;
-    q[2] -= 0.06;
-    return q;
-  };
+  // 0.06 rad of roll off: the tags' corners predicted several pixels away, mostly beyond the
+  // edge search, yet inside the 10 px gate.
+  std::vector<double> off = kStates[1];
+  off[0] += 0.06;
+  off[2] -= 0.06;
   double nearest = 1e9, farthest = 0;  // how far the prediction puts the tags' corners
-  for (std::size_t k = 0; k < kStates.size(); ++k) {
-    const auto truth = Truth(kStates[k].data());
-    for (const auto& [id, m] : Truth(off(k).data())) {
-      if (m.type != MeasurementType::kTagCorner) continue;
-      const double d = (m.pixel - truth.at(id).pixel).norm();
-      nearest = std::min(nearest, d);
-      farthest = std::max(farthest, d);
-    }
+  const auto truth = Truth(kStates[1].data());
+  for (const auto& [id, m] : Truth(off.data())) {
+    if (m.type != MeasurementType::kTagCorner) continue;
+    const double d = (m.pixel - truth.at(id).pixel).norm();
+    nearest = std::min(nearest, d);
+    farthest = std::max(farthest, d);
   }
   ASSERT_GT(nearest, 3.0);
   ASSERT_LT(farthest, MeasureOptions().tag_gate_px);
-  const TrackedErrors e = TrackFrom(MeasureOptions(), off);
+  const TrackedErrors e = TrackFrom({MeasureOptions()}, off)[0];
   std::printf(
       "far from the prediction (corners %.1f-%.1f px off): RMS %.3f px, %d corners, %d "
       "tags by the detector, %d rejected\n",
       nearest, farthest, e.rms, e.corners, e.by_detector, e.rejected);
-  EXPECT_GE(e.by_detector, 10) << "of the 12 tags";
-  EXPECT_GE(e.corners, 40);
+  EXPECT_GE(e.by_detector, 3) << "of the 4 tags";
+  EXPECT_GE(e.corners, 12);
   EXPECT_LT(e.rms, 0.15) << "wherever they came from, the corners are right";
 }
 
