@@ -10,6 +10,8 @@
 
 #include <cmath>
 #include <map>
+#include <string>
+#include <vector>
 
 #include "optikin/io/rover_io.h"
 #include "optikin/measure/measurer.h"
@@ -49,6 +51,11 @@ void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, Measu
   std::size_t k = 0, count = 0, frames = 0, by_detector = 0;
   double err2 = 0, nees = 0;
   std::size_t nerr = 0;
+  // Per tag with all four corners: the squared mean of its corner errors (the tag's position
+  // error) and the mean squared corner error; for independent corners the first would be a
+  // quarter of the second.
+  double tag_mean2 = 0, tag_corner2 = 0;
+  std::size_t ntags = 0;
   MeasureTimes sum;
   for (auto _ : state) {
     const std::size_t i = k++ % f.images.size();
@@ -66,6 +73,7 @@ void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, Measu
     std::map<std::string, Measurement> truth;
     for (const auto& m : ProjectModelPoints(f.setup.rover, f.setup.camera, f.states[i].data()))
       truth[m.id] = m;
+    std::map<std::string, std::vector<Vec2d>> tag_errors;  // corner errors by tag id
     for (const auto& m : fm.measurements) {
       if (m.type != type) continue;
       ++count;
@@ -73,9 +81,17 @@ void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, Measu
       Vec2d uv;
       f.setup.camera.Project(m.obs.bearing, &uv);
       err2 += (uv - truth.at(m.id).pixel).squaredNorm();
+      tag_errors[m.id.substr(0, m.id.find(':'))].push_back(uv - truth.at(m.id).pixel);
       const Vec2d d = camera::TangentError(m.obs.tangent_basis, truth.at(m.id).obs.bearing);
       nees += d.dot(m.obs.cov_tangent.inverse() * d) / 2;
       ++nerr;
+    }
+    for (const auto& [tag, e] : tag_errors) {
+      if (e.size() != 4) continue;
+      const Vec2d mean = 0.25 * (e[0] + e[1] + e[2] + e[3]);
+      tag_mean2 += mean.squaredNorm();
+      for (const Vec2d& x : e) tag_corner2 += 0.25 * x.squaredNorm();
+      ++ntags;
     }
     state.ResumeTiming();
   }
@@ -97,6 +113,10 @@ void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, Measu
     state.counters["rms_px"] = std::sqrt(err2 / double(nerr));
     state.counters["nees_per_dof"] = nees / double(nerr);
   }
+  // A tag's position error against what independent corners with the same error would give
+  // (1: independent; below 1: the corners' errors cancel in the tag's position).
+  if (ntags > 0 && tag_corner2 > 0)
+    state.counters["tag_mean_vs_iid"] = std::sqrt(tag_mean2 / (0.25 * tag_corner2));
 }
 
 MeasureOptions Only(bool tags, bool colour, bool correction, bool flow) {
