@@ -752,18 +752,24 @@ struct Measurer::Impl {
         // Chromaticity of the marker colour and of each pixel (linear).
         const double ms = mk.rgb[0] + mk.rgb[1] + mk.rgb[2];
         const Vec3d mchroma(mk.rgb[0] / ms, mk.rgb[1] / ms, mk.rgb[2] / ms);
+        const double tol2 = opt.colour_chroma_tol * opt.colour_chroma_tol;
         cv::Mat mask(box.size(), CV_8U, cv::Scalar(0));
         cv::Mat lum(box.size(), CV_32F);
         std::vector<Vec3d> linrgb(std::size_t(box.area()));
+        const float* lut = lin.lut.data();  // local pointers: the byte stores alias nothing
         for (int y = 0; y < box.height; ++y) {
           const std::uint8_t* p = rgb.ptr<std::uint8_t>(box.y + y) + 3 * box.x;
+          float* lum_row = lum.ptr<float>(y);
+          std::uint8_t* mask_row = mask.ptr<std::uint8_t>(y);
+          Vec3d* lin_row = linrgb.data() + std::size_t(y) * std::size_t(box.width);
           for (int x = 0; x < box.width; ++x) {
-            const Vec3d L(lin.lut[p[3 * x]], lin.lut[p[3 * x + 1]], lin.lut[p[3 * x + 2]]);
-            linrgb[std::size_t(y * box.width + x)] = L;
+            const Vec3d L(lut[p[3 * x]], lut[p[3 * x + 1]], lut[p[3 * x + 2]]);
+            lin_row[x] = L;
             const double s = L.sum();
-            lum.at<float>(y, x) = float(s);
-            if (s < 0.03) continue;
-            if ((L / s - mchroma).norm() < opt.colour_chroma_tol) mask.at<std::uint8_t>(y, x) = 255;
+            lum_row[x] = float(s);
+            // |L / s - mchroma| < tol, without the division and the square root.
+            const bool in = s >= 0.03 && (L - s * mchroma).squaredNorm() < tol2 * s * s;
+            mask_row[x] = in ? 255 : 0;
           }
         }
         cv::Mat labels, stats, cents;
