@@ -550,7 +550,8 @@ struct Measurer::Impl {
         BorderLevels(sample, &white, &black);
         std::array<Vec2d, 4> q;
         for (int k = 0; k < 4; ++k) q[std::size_t(k)] = Vec2d(d->p[k][0] - 0.5, d->p[k][1] - 0.5);
-        if (!emit(q, (white - black) / 255.0, opt.tag_sigma_detector_floor_px)) {
+        const double contrast = white >= 0 && black >= 0 ? (white - black) / 255.0 : 0.0;
+        if (!emit(q, contrast, opt.tag_sigma_detector_floor_px)) {
           ++fm->tags_rejected;
           continue;
         }
@@ -583,11 +584,11 @@ struct Measurer::Impl {
   }
 
   // A tracked tag's corners in its view (pixel centres at integers) from the predicted ones:
-  // the four edges searched within ~a cell of their predicted lines and fitted, then once more
-  // within 1.5 px of the fitted lines; the corners are the lines' intersections. The tag's 36
-  // bits, read through those corners against the middle of the border's two levels, must be
-  // this tag's code within one bit (the detector's rule here). `contrast`: white border minus
-  // black square, linear, in [0, 1].
+  // the four edges searched within ~a cell of their predicted lines and fitted, then again
+  // within 1.5 px of the fitted lines until the corners settle; the corners are the lines'
+  // intersections. The tag's 36 bits, read through those corners against the middle of the
+  // border's two levels, must be this tag's code within one bit (the detector's rule here).
+  // `contrast`: white border minus black square, linear, in [0, 1].
   bool FitTag(const cv::Mat& patch, int id, const std::array<Vec2d, 4>& pred,
               std::array<Vec2d, 4>* q, double* contrast) const {
     constexpr double kMinStep = 8;  // grey levels per pixel: an edge, not noise or shading
@@ -632,7 +633,7 @@ struct Measurer::Impl {
     };
     double white = 0, black = 0;
     BorderLevels(sample, &white, &black);
-    if (!(white - black > 2 * kMinStep)) return false;
+    if (!(white >= 0 && black >= 0 && white - black > 2 * kMinStep)) return false;
     const double threshold = 0.5 * (white + black);
     std::uint64_t code = 0;
     const int wb = family->width_at_border;
