@@ -166,6 +166,7 @@ void Solver::Setup() {
   for (std::size_t i = 0; i < input_.size(); ++i) {
     const CalibrationFrame& in = input_[i];
     std::vector<LinkPoint> points;
+    std::vector<const measure::Measurement*> sources;
     std::vector<bool> free(std::size_t(n_), false);
     for (const measure::Measurement& m : in.measurements.measurements) {
       if (m.link < 0 || m.link >= int(model_.links.size())) continue;
@@ -185,6 +186,7 @@ void Solver::Setup() {
       p.p_in_link = m.p_in_link;
       p.link = m.link;
       points.push_back(p);
+      sources.push_back(&m);
       for (const int s : states) free[std::size_t(s)] = true;
     }
     if (points.empty()) continue;
@@ -214,8 +216,10 @@ void Solver::Setup() {
       reference_priors_ += int(rows.size());
     }
     points_ += int(points.size());
-    f.cost =
-        std::make_unique<FrameCalibrationCost>(model_, model_.cam_from_mount, std::move(points));
+    // A tag's corners share fitted edges: whitened together, as in the per-frame problem.
+    std::vector<estimate::CorrelatedPoints> groups = estimate::GroupTagCorners(&sources, &points);
+    f.cost = std::make_unique<FrameCalibrationCost>(model_, model_.cam_from_mount,
+                                                    std::move(points), std::move(groups));
     frames_.push_back(std::move(f));
   }
   if (int(frames_.size()) < opt_.min_frames)
@@ -426,15 +430,20 @@ void Solver::Evaluate(bool nominal, double* rms, double* rms_angle, int* outlier
     // Whitened, without the robust loss: the cost with every point's scale set to 0.
     std::vector<LinkPoint> plain = pts;
     for (LinkPoint& p : plain) p.robust_scale = 0;
-    const FrameCalibrationCost c(model_, model_.cam_from_mount, plain);
+    const FrameCalibrationCost c(model_, model_.cam_from_mount, plain, f.cost->groups());
     const double* params[] = {f.x.data(), nominal ? zero_n : dz_.data(), nominal ? zero3 : w_,
                               nominal ? zero3 : tau_};
     if (!c.Evaluate(params, r.data(), nullptr)) continue;
+    // Back to radians: e = W^-1 r for each group of correlated corners, L^-1 r for a point.
+    std::vector<double> e_rad = r;
+    for (const estimate::CorrelatedPoints& g : c.groups()) {
+      Eigen::Map<Eigen::VectorXd> eg(e_rad.data() + 2 * g.first, 2 * g.count);
+      g.sqrt_info.triangularView<Eigen::Lower>().solveInPlace(eg);
+    }
     for (std::size_t i = 0; i < pts.size(); ++i) {
       const double e2 = r[2 * i] * r[2 * i] + r[2 * i + 1] * r[2 * i + 1];
       sum += e2;
-      // Back to radians: e = L^-1 r.
-      const Vec2d e = plain[i].sqrt_info.inverse() * Vec2d(r[2 * i], r[2 * i + 1]);
+      const Vec2d e = plain[i].sqrt_info.inverse() * Vec2d(e_rad[2 * i], e_rad[2 * i + 1]);
       sum_angle += e.squaredNorm();
       count += 2;
       if (pts[i].robust_scale > 0 && std::sqrt(e2) > 3 * pts[i].robust_scale) ++out;

@@ -1,7 +1,10 @@
 #include "optikin/estimate/costs.h"
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
+#include <map>
+#include <string>
 
 namespace optikin::estimate {
 
@@ -22,32 +25,151 @@ bool MakeSphereObservation(const camera::BearingMeasurement& obs, double robust_
   return out->sqrt_info.allFinite();
 }
 
-void RobustifyInPlace(double c, double* r, double* J, int cols) {
-  if (!(c > 0)) return;
+namespace {
+
+// The Cauchy loss as a factor on the residual: g(s) = sqrt(rho(s) / s) and dg/ds, at
+// s = |r|^2 of one measurement's two whitened rows.
+void CauchyFactors(double c, const double* r, double* g, double* dg) {
   const double c2 = c * c;
   const double s = r[0] * r[0] + r[1] * r[1];
-  double g, dg;  // g(s) = sqrt(rho(s) / s) and its derivative
   if (s < 1e-10 * c2) {
-    g = 1 - s / (4 * c2);
-    dg = -1 / (4 * c2);
+    *g = 1 - s / (4 * c2);
+    *dg = -1 / (4 * c2);
   } else {
     const double rho = c2 * std::log1p(s / c2);
     const double drho = 1 / (1 + s / c2);
-    g = std::sqrt(rho / s);
-    dg = (drho * s - rho) / (2 * s * s * g);
+    *g = std::sqrt(rho / s);
+    *dg = (drho * s - rho) / (2 * s * s * *g);
   }
-  if (J) {
-    // J' = (g I + 2 g' r r^T) J
-    for (int k = 0; k < cols; ++k) {
-      const double j0 = J[k], j1 = J[cols + k];
-      const double rj = r[0] * j0 + r[1] * j1;
-      J[k] = g * j0 + 2 * dg * r[0] * rj;
-      J[cols + k] = g * j1 + 2 * dg * r[1] * rj;
-    }
+}
+
+// J' = (g I + 2 g' r r^T) J on two rows of `cols` columns (row-major), r before the loss.
+void RobustRows(double g, double dg, const double* r, double* J, int cols) {
+  for (int k = 0; k < cols; ++k) {
+    const double j0 = J[k], j1 = J[cols + k];
+    const double rj = r[0] * j0 + r[1] * j1;
+    J[k] = g * j0 + 2 * dg * r[0] * rj;
+    J[cols + k] = g * j1 + 2 * dg * r[1] * rj;
   }
+}
+
+// A group's rows of the residual (and of one row-major Jacobian block of `cols` columns,
+// unless null) multiplied by its sqrt_info.
+void WhitenGroup(const CorrelatedPoints& g, double* residuals, double* J, int cols) {
+  const int rows = 2 * g.count;
+  Eigen::Map<Eigen::VectorXd> r(residuals + 2 * g.first, rows);
+  r = g.sqrt_info.triangularView<Eigen::Lower>() * r;
+  if (!J) return;
+  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Jg(
+      J + std::size_t(2 * g.first) * std::size_t(cols), rows, cols);
+  Jg = g.sqrt_info.triangularView<Eigen::Lower>() * Jg;
+}
+
+}  // namespace
+
+void RobustifyInPlace(double c, double* r, double* J, int cols) {
+  if (!(c > 0)) return;
+  double g, dg;
+  CauchyFactors(c, r, &g, &dg);
+  if (J) RobustRows(g, dg, r, J, cols);
   r[0] *= g;
   r[1] *= g;
 }
+
+bool MakeCorrelatedPoints(int first, const Eigen::MatrixXd& cov, CorrelatedPoints* out) {
+  if (cov.rows() != cov.cols() || cov.rows() % 2 != 0 || cov.rows() == 0 || !cov.allFinite())
+    return false;
+  const Eigen::MatrixXd sym = 0.5 * (cov + cov.transpose());
+  Eigen::LLT<Eigen::MatrixXd> llt(sym);
+  if (llt.info() != Eigen::Success) return false;
+  // cov = U U^T -> cov^-1 = U^-T U^-1: sqrt_info = U^-1, lower triangular.
+  const int n = int(sym.rows());
+  Eigen::MatrixXd W = Eigen::MatrixXd::Identity(n, n);
+  llt.matrixL().solveInPlace(W);
+  if (!W.allFinite()) return false;
+  out->first = first;
+  out->count = n / 2;
+  out->sqrt_info = W.triangularView<Eigen::Lower>();
+  return true;
+}
+
+template <typename Point>
+std::vector<CorrelatedPoints> GroupTagCorners(std::vector<const measure::Measurement*>* ms,
+                                              std::vector<Point>* points) {
+  std::vector<CorrelatedPoints> groups;
+  const std::size_t n = ms->size();
+  if (points->size() != n) return groups;
+  // The corners of each (link, tag), by corner index.
+  std::map<std::pair<int, std::string>, std::vector<std::pair<int, std::size_t>>> tags;
+  for (std::size_t i = 0; i < n; ++i) {
+    const measure::Measurement& m = *(*ms)[i];
+    if (m.type != measure::MeasurementType::kTagCorner) continue;
+    const std::size_t colon = m.id.find(':');
+    if (colon == std::string::npos || colon + 2 != m.id.size()) continue;
+    const int k = m.id[colon + 1] - '0';
+    if (k < 0 || k > 3) continue;
+    tags[{m.link, m.id.substr(0, colon)}].push_back({k, i});
+  }
+  std::vector<bool> grouped(n, false);
+  std::vector<std::size_t> order;
+  std::vector<std::size_t> tail;
+  for (auto& [key, corners] : tags) {
+    std::sort(corners.begin(), corners.end());
+    const int c = int(corners.size());
+    if (c < 2) continue;
+    Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(2 * c, 2 * c);
+    bool correlated = false, distinct = true;
+    for (int a = 0; a < c; ++a) {
+      const measure::Measurement& ma = *(*ms)[corners[std::size_t(a)].second];
+      cov.block<2, 2>(2 * a, 2 * a) = ma.obs.cov_tangent;
+      if (a > 0 && corners[std::size_t(a)].first == corners[std::size_t(a - 1)].first)
+        distinct = false;
+      for (int b = 0; b < c; ++b) {
+        const int ka = corners[std::size_t(a)].first, kb = corners[std::size_t(b)].first;
+        // The next corner's cross-covariance from this one; the opposite one's from the lower
+        // of the two (either would do: one is the other's transpose).
+        const Mat2d* x = kb == (ka + 1) % 4 ? &ma.cov_tangent_next
+                         : kb == ka + 2     ? &ma.cov_tangent_opposite
+                                            : nullptr;
+        if (!x || a == b) continue;
+        if (!x->isZero(0)) correlated = true;
+        cov.block<2, 2>(2 * a, 2 * b) = *x;
+        cov.block<2, 2>(2 * b, 2 * a) = x->transpose();
+      }
+    }
+    CorrelatedPoints g;
+    if (!correlated || !distinct || !MakeCorrelatedPoints(0, cov, &g)) continue;
+    g.first = int(tail.size());  // offset among the grouped points, fixed below
+    for (const auto& [k, i] : corners) {
+      grouped[i] = true;
+      tail.push_back(i);
+    }
+    groups.push_back(std::move(g));
+  }
+  if (groups.empty()) return groups;
+  for (std::size_t i = 0; i < n; ++i)
+    if (!grouped[i]) order.push_back(i);
+  const int offset = int(order.size());
+  order.insert(order.end(), tail.begin(), tail.end());
+  for (CorrelatedPoints& g : groups) g.first += offset;
+  std::vector<const measure::Measurement*> ms2;
+  std::vector<Point> p2;
+  ms2.reserve(n);
+  p2.reserve(n);
+  for (const std::size_t i : order) {
+    ms2.push_back((*ms)[i]);
+    p2.push_back((*points)[i]);
+    if (grouped[i]) p2.back().sqrt_info = Mat2d::Identity();
+  }
+  *ms = std::move(ms2);
+  *points = std::move(p2);
+  return groups;
+}
+
+template std::vector<CorrelatedPoints> GroupTagCorners(std::vector<const measure::Measurement*>*,
+                                                       std::vector<PointObservation>*);
+template std::vector<CorrelatedPoints> GroupTagCorners(std::vector<const measure::Measurement*>*,
+                                                       std::vector<LinkPoint>*);
 
 namespace {
 
@@ -66,11 +188,13 @@ void ScatterRows(const double* J, int stride, int first, const std::vector<int>&
 
 LinkBearingsCost::LinkBearingsCost(std::shared_ptr<KinematicsCache> kin,
                                    const Rigid3d& cam_from_mount, int link,
-                                   std::vector<PointObservation> points)
+                                   std::vector<PointObservation> points,
+                                   std::vector<CorrelatedPoints> groups)
     : kin_(std::move(kin)),
       cam_from_mount_(cam_from_mount),
       link_(link),
-      points_(std::move(points)) {
+      points_(std::move(points)),
+      groups_(std::move(groups)) {
   set_num_residuals(int(2 * points_.size()));
   mutable_parameter_block_sizes()->push_back(kin_->model().num_states());
 }
@@ -87,6 +211,8 @@ bool LinkBearingsCost::Evaluate(double const* const* parameters, double* residua
   const int k = int(cols.size());
   Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor, 3, kMaxStates> Jc(3, k);
   Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor, 2, kMaxStates> Jr(2, k);
+  // Each point's rows (whitened by its own sqrt_info), then the groups' joint whitening, then
+  // the robust losses.
   for (std::size_t i = 0; i < points_.size(); ++i) {
     const PointObservation& o = points_[i];
     const Vec3d p_in_cam = cam_from_link * o.p_in_link;
@@ -94,7 +220,6 @@ bool LinkBearingsCost::Evaluate(double const* const* parameters, double* residua
     double* r = residuals + 2 * i;
     if (!J) {
       SphereResidual(o, p_in_cam, r, nullptr);
-      RobustifyInPlace(o.robust_scale, r, nullptr, 0);
       continue;
     }
     Mat23d dr_dp;
@@ -102,18 +227,23 @@ bool LinkBearingsCost::Evaluate(double const* const* parameters, double* residua
     kin.PointJacobianCompact(link_, mount_from_link * o.p_in_link, Jc.data());
     const Mat23d dr_dpm = dr_dp * cam_from_mount_.R;
     Jr.noalias() = dr_dpm * Jc;
-    RobustifyInPlace(o.robust_scale, r, Jr.data(), k);
     ScatterRows(Jr.data(), k, 0, cols, n, J + 2 * i * std::size_t(n));
   }
+  for (const CorrelatedPoints& g : groups_) WhitenGroup(g, residuals, J, n);
+  for (std::size_t i = 0; i < points_.size(); ++i)
+    RobustifyInPlace(points_[i].robust_scale, residuals + 2 * i,
+                     J ? J + 2 * i * std::size_t(n) : nullptr, n);
   return true;
 }
 
 FrameCalibrationCost::FrameCalibrationCost(const kinematics::RoverModel& model,
                                            const Rigid3d& cam_from_mount_nominal,
-                                           std::vector<LinkPoint> points)
+                                           std::vector<LinkPoint> points,
+                                           std::vector<CorrelatedPoints> groups)
     : kin_(model),
       cam_from_mount_nominal_(cam_from_mount_nominal),
       points_(std::move(points)),
+      groups_(std::move(groups)),
       at_(std::size_t(model.num_states()), 0.0) {
   set_num_residuals(int(2 * points_.size()));
   mutable_parameter_block_sizes()->push_back(model.num_states());
@@ -147,7 +277,6 @@ bool FrameCalibrationCost::Evaluate(double const* const* parameters, double* res
     double* r = residuals + 2 * i;
     if (!want_J) {
       SphereResidual(o, p_in_cam, r, nullptr);
-      RobustifyInPlace(o.robust_scale, r, nullptr, 0);
       continue;
     }
     Mat23d dr_dp;
@@ -162,7 +291,6 @@ bool FrameCalibrationCost::Evaluate(double const* const* parameters, double* res
     skew << 0, -Rp[2], Rp[1], Rp[2], 0, -Rp[0], -Rp[1], Rp[0], 0;
     Jr.middleCols(k, 3).noalias() = -(dr_dp * skew) * Jl;
     Jr.rightCols(3) = dr_dp;
-    RobustifyInPlace(o.robust_scale, r, Jr.data(), k + 6);
     for (int b = 0; b < 2; ++b)  // state and offsets: the same columns
       if (jacobians[b])
         ScatterRows(Jr.data(), k + 6, 0, cols, n, jacobians[b] + 2 * i * std::size_t(n));
@@ -174,6 +302,31 @@ bool FrameCalibrationCost::Evaluate(double const* const* parameters, double* res
         Ji[3 + c] = Jr(1, k + 3 * (b - 2) + c);
       }
     }
+  }
+  // The groups' joint whitening, then the robust losses, on every block's rows.
+  const int block_cols[4] = {n, n, 3, 3};
+  for (const CorrelatedPoints& g : groups_) {
+    WhitenGroup(g, residuals, nullptr, 0);
+    for (int b = 0; b < 4 && want_J; ++b)
+      if (jacobians[b]) {
+        // The residual rows are whitened once; each block's rows on their own.
+        double* Jb = jacobians[b] + std::size_t(2 * g.first) * std::size_t(block_cols[b]);
+        Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Jg(
+            Jb, 2 * g.count, block_cols[b]);
+        Jg = g.sqrt_info.triangularView<Eigen::Lower>() * Jg;
+      }
+  }
+  for (std::size_t i = 0; i < points_.size(); ++i) {
+    const double c = points_[i].robust_scale;
+    if (!(c > 0)) continue;
+    double* r = residuals + 2 * i;
+    double g, dg;
+    CauchyFactors(c, r, &g, &dg);
+    for (int b = 0; b < 4 && want_J; ++b)
+      if (jacobians[b])
+        RobustRows(g, dg, r, jacobians[b] + 2 * i * std::size_t(block_cols[b]), block_cols[b]);
+    r[0] *= g;
+    r[1] *= g;
   }
   return true;
 }

@@ -168,6 +168,7 @@ struct JointEstimator::Impl {
     // Measurements, grouped by link.
     auto kin = std::make_shared<KinematicsCache>(rover);
     std::map<int, std::vector<PointObservation>> points;
+    std::map<int, std::vector<const measure::Measurement*>> point_sources;
     for (const measure::Measurement& m : frame.measurements) {
       if (m.link < 0 || m.link >= int(rover.links.size())) continue;
       double scale = 0;
@@ -196,11 +197,16 @@ struct JointEstimator::Impl {
       if (!MakeSphereObservation(m.obs, scale, &o)) continue;
       o.p_in_link = m.p_in_link;
       points[m.link].push_back(o);
+      point_sources[m.link].push_back(&m);
       ++st.used[std::size_t(m.type)];
     }
-    for (auto& [link, obs] : points)
+    for (auto& [link, obs] : points) {
+      // A tag's corners share fitted edges: whitened together (docs/estimation.md).
+      std::vector<CorrelatedPoints> groups = GroupTagCorners(&point_sources[link], &obs);
       problem.AddResidualBlock(
-          new LinkBearingsCost(kin, rover.cam_from_mount, link, std::move(obs)), nullptr, x.data());
+          new LinkBearingsCost(kin, rover.cam_from_mount, link, std::move(obs), std::move(groups)),
+          nullptr, x.data());
+    }
     // Flow: only when the previous estimate is for the frame the tracks start in.
     if (opt.use_flow && !start && frame.prev_timestamp_ns == prev.timestamp_ns) {
       auto kin_prev = std::make_shared<KinematicsCache>(rover);

@@ -21,6 +21,10 @@ std::string MeasurementsToJsonLine(const measure::FrameMeasurements& frame) {
               {"pixel", {m.pixel[0], m.pixel[1]}},
               {"bearing", {m.obs.bearing[0], m.obs.bearing[1], m.obs.bearing[2]}},
               {"cov_tangent", {c(0, 0), c(0, 1), c(1, 0), c(1, 1)}}};
+    for (const auto& [key, x] :
+         {std::pair<const char*, const Mat2d&>{"cov_tangent_next", m.cov_tangent_next},
+          {"cov_tangent_opposite", m.cov_tangent_opposite}})
+      if (!x.isZero(0)) j[key] = {x(0, 0), x(0, 1), x(1, 0), x(1, 1)};
     if (m.type == measure::MeasurementType::kFlow) {
       j["pixel_prev"] = {m.pixel_prev[0], m.pixel_prev[1]};
       j["bearing_prev"] = {m.bearing_prev[0], m.bearing_prev[1], m.bearing_prev[2]};
@@ -130,6 +134,18 @@ measure::FrameMeasurements ParseMeasurementsLine(const std::string& line, const 
           std::abs(c[1] - c[2]) > 1e-9 * (std::abs(c[1]) + std::abs(c[2]) + c[0] + c[3]))
         throw InputError(path, at + ": cov_tangent",
                          "expected a symmetric positive-definite 2x2 covariance");
+      for (const auto& [key, out] :
+           {std::pair<const char*, Mat2d*>{"cov_tangent_next", &m.cov_tangent_next},
+            {"cov_tangent_opposite", &m.cov_tangent_opposite}}) {
+        if (!e.contains(key)) continue;
+        if (m.type != measure::MeasurementType::kTagCorner)
+          throw InputError(path, at + ": " + key,
+                           std::string("only tag corners are correlated with other corners, "
+                                       "this is a ") +
+                               type);
+        const auto x = vec(e, key, 4);
+        *out << x[0], x[1], x[2], x[3];
+      }
       if (e.contains("pixel_prev")) {
         const auto pp = vec(e, "pixel_prev", 2);
         m.pixel_prev = Vec2d(pp[0], pp[1]);

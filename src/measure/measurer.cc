@@ -483,7 +483,8 @@ struct Measurer::Impl {
       };
       // The tag's corners in view pixels: checked against the prediction, with their noise
       // from the tag's contrast and size, then through the view to bearings.
-      auto emit = [&](const std::array<Vec2d, 4>& q, double contrast, double floor_px) {
+      auto emit = [&](const std::array<Vec2d, 4>& q, double contrast, double floor_px,
+                      double ends_corr, double common_sigma) {
         std::array<Vec3d, 4> rays;
         for (int k = 0; k < 4; ++k) {
           rays[std::size_t(k)] = v.Ray(q[std::size_t(k)][0], q[std::size_t(k)][1]);
@@ -493,17 +494,32 @@ struct Measurer::Impl {
           if (!((a - b).norm() <= opt.tag_gate_px)) return false;
         }
         const double sigma = CornerSigma(contrast, (q[0] - q[1]).norm(), floor_px);
+        // View pixels -> tangent plane at each corner's bearing.
+        std::array<Mat2d, 4> M;
         for (int k = 0; k < 4; ++k) {
-          // View pixel -> tangent plane at the corner's bearing.
           const Vec3d b = rays[std::size_t(k)];
           const double e = 0.5;
           const Vec3d bu = v.Ray(q[std::size_t(k)][0] + e, q[std::size_t(k)][1]);
           const Vec3d bv = v.Ray(q[std::size_t(k)][0], q[std::size_t(k)][1] + e);
           const Mat32d B = camera::TangentBasis(b);
-          Mat2d M;
-          M.col(0) = B.transpose() * (bu - b) / e;
-          M.col(1) = B.transpose() * (bv - b) / e;
-          AddCorner(t, k, b, sigma * sigma * M * M.transpose(), &fm->measurements);
+          M[std::size_t(k)].col(0) = B.transpose() * (bu - b) / e;
+          M[std::size_t(k)].col(1) = B.transpose() * (bv - b) / e;
+        }
+        // The corners share edges: their covariance from the edges' lines, in view pixels.
+        Eigen::Matrix<double, 8, 8> C;
+        const bool lines =
+            (ends_corr != 0 || common_sigma != 0 || opt.tag_shift_sigma_px != 0) &&
+            TagCornerCovariance(q, sigma, ends_corr, common_sigma, opt.tag_shift_sigma_px, &C);
+        for (int k = 0; k < 4; ++k) {
+          const std::size_t i = std::size_t(k), i1 = std::size_t((k + 1) % 4),
+                            i2 = std::size_t((k + 2) % 4);
+          const Mat2d c =
+              lines ? Mat2d(C.block<2, 2>(2 * k, 2 * k)) : Mat2d(sigma * sigma * Mat2d::Identity());
+          AddCorner(t, k, rays[i], M[i] * c * M[i].transpose(), &fm->measurements);
+          if (!lines) continue;
+          Measurement& m = fm->measurements.back();
+          m.cov_tangent_next = M[i] * C.block<2, 2>(2 * k, 2 * int(i1)) * M[i1].transpose();
+          m.cov_tangent_opposite = M[i] * C.block<2, 2>(2 * k, 2 * int(i2)) * M[i2].transpose();
         }
         return true;
       };
@@ -519,7 +535,9 @@ struct Measurer::Impl {
         std::array<Vec2d, 4> q;
         double contrast = 0;
         if (FitTag(patch, t.id, pred_view, &q, &contrast)) {
-          if (!emit(q, contrast, opt.tag_sigma_floor_px)) ++fm->tags_rejected;
+          if (!emit(q, contrast, opt.tag_sigma_floor_px, opt.tag_edge_ends_corr,
+                    opt.tag_edge_common_sigma_px))
+            ++fm->tags_rejected;
           continue;
         }
       }
@@ -551,7 +569,8 @@ struct Measurer::Impl {
         std::array<Vec2d, 4> q;
         for (int k = 0; k < 4; ++k) q[std::size_t(k)] = Vec2d(d->p[k][0] - 0.5, d->p[k][1] - 0.5);
         const double contrast = white >= 0 && black >= 0 ? (white - black) / 255.0 : 0.0;
-        if (!emit(q, contrast, opt.tag_sigma_detector_floor_px)) {
+        if (!emit(q, contrast, opt.tag_sigma_detector_floor_px, opt.tag_edge_ends_corr_detector,
+                  opt.tag_edge_common_sigma_detector_px)) {
           ++fm->tags_rejected;
           continue;
         }
@@ -1660,6 +1679,43 @@ void Measurer::Reset() {
   impl_->prev_unrolled.clear();
   impl_->last_tracks.clear();
   impl_->prev_state.clear();
+}
+
+bool TagCornerCovariance(const std::array<Vec2d, 4>& q, double sigma_px, double ends_corr,
+                         double common_sigma_px, double shift_sigma_px,
+                         Eigen::Matrix<double, 8, 8>* cov_px) {
+  std::array<Vec2d, 4> normal;  // all outward or all inward, as the corners run
+  for (std::size_t j = 0; j < 4; ++j) {
+    const Vec2d d = q[(j + 1) % 4] - q[j];
+    if (!(d.norm() > 0)) return false;
+    normal[j] = Vec2d(-d.y(), d.x()).normalized();
+  }
+  // Corner k's offset from its edges' offsets across them: N_k dx = (d_(k-1), d_k), the rows
+  // of N_k the normals of edges k - 1 and k.
+  Eigen::Matrix<double, 8, 8> A = Eigen::Matrix<double, 8, 8>::Zero();  // corners from the
+  // edges' end offsets (e_j start, e_j end for edge j at 2 j, 2 j + 1)
+  Eigen::Matrix<double, 8, 1> u;  // the corners' offsets for a unit offset of every edge
+  for (int k = 0; k < 4; ++k) {
+    Mat2d N;
+    N.row(0) = normal[std::size_t((k + 3) % 4)].transpose();
+    N.row(1) = normal[std::size_t(k)].transpose();
+    if (!(std::abs(N.determinant()) > 0.1)) return false;  // as Intersect
+    const Mat2d N_inv = N.inverse();
+    // Corner k is the end of edge k - 1 and the start of edge k.
+    A.block<2, 1>(2 * k, 2 * ((k + 3) % 4) + 1) = N_inv.col(0);
+    A.block<2, 1>(2 * k, 2 * k) = N_inv.col(1);
+    u.segment<2>(2 * k) = N_inv * Vec2d(1, 1);
+  }
+  Eigen::Matrix<double, 8, 8> E = Eigen::Matrix<double, 8, 8>::Zero();  // the edges' end offsets
+  for (int j = 0; j < 4; ++j) {
+    E(2 * j, 2 * j) = E(2 * j + 1, 2 * j + 1) = sigma_px * sigma_px;
+    E(2 * j, 2 * j + 1) = E(2 * j + 1, 2 * j) = ends_corr * sigma_px * sigma_px;
+  }
+  *cov_px = A * E * A.transpose() + common_sigma_px * common_sigma_px * u * u.transpose();
+  for (int a = 0; a < 4; ++a)
+    for (int b = 0; b < 4; ++b)
+      cov_px->block<2, 2>(2 * a, 2 * b) += shift_sigma_px * shift_sigma_px * Mat2d::Identity();
+  return true;
 }
 
 std::vector<Measurement> ProjectModelPoints(const kinematics::RoverModel& rover,

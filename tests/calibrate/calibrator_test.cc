@@ -126,31 +126,40 @@ TEST(CalibrationCost, GradientsMatchNumericDerivatives) {
   for (int s = 0; s < n; ++s) dz[std::size_t(s)] = 0.01 * std::sin(s + 1.0);
   double w[3] = {0.01, -0.02, 0.015}, tau[3] = {0.003, -0.002, 0.004};
   std::mt19937_64 rng(3);
-  std::normal_distribution<double> g(0, 1);
-  for (const double robust : {0.0, 2.0}) {
-    SCOPED_TRACE("robust " + std::to_string(robust));
-    std::vector<estimate::LinkPoint> points;
-    for (const auto& m : measure::ProjectModelPoints(rover, Cam(), x.data())) {
-      if (m.type == measure::MeasurementType::kCorrectionMarker) continue;
-      camera::BearingMeasurement obs;
-      ASSERT_TRUE(camera::PixelToBearing(Cam(), m.pixel + Vec2d(g(rng), g(rng)),
-                                         Mat2d(Eigen::Vector2d(0.3, 0.5).asDiagonal()), &obs));
-      estimate::LinkPoint p;
-      ASSERT_TRUE(estimate::MakeSphereObservation(obs, robust, &p));
-      p.p_in_link = m.p_in_link;
-      p.link = m.link;
-      points.push_back(p);
+  for (const bool grouped : {false, true})
+    for (const double robust : {0.0, 2.0}) {
+      SCOPED_TRACE("robust " + std::to_string(robust) + (grouped ? ", tags whitened whole" : ""));
+      // Independent noise, or the correlated corners of fitted edges whitened tag by tag.
+      testing_projected::ProjectOptions po;
+      po.sigma_px = 0.7;
+      po.tag_edge_ends_corr = grouped ? -0.55 : 0.0;
+      po.tag_edge_common_sigma_px = grouped ? 0.1 : 0.0;
+      po.correction = false;
+      po.flow = false;
+      const measure::FrameMeasurements f =
+          testing_projected::Project(rover, Cam(), x, nullptr, 0, 0, po, rng);
+      std::vector<estimate::LinkPoint> points;
+      std::vector<const measure::Measurement*> sources;
+      for (const auto& m : f.measurements) {
+        estimate::LinkPoint p;
+        ASSERT_TRUE(estimate::MakeSphereObservation(m.obs, robust, &p));
+        p.p_in_link = m.p_in_link;
+        p.link = m.link;
+        points.push_back(p);
+        sources.push_back(&m);
+      }
+      ASSERT_GT(points.size(), 10u);
+      std::vector<estimate::CorrelatedPoints> groups = estimate::GroupTagCorners(&sources, &points);
+      EXPECT_EQ(groups.empty(), !grouped);
+      const estimate::FrameCalibrationCost cost(rover, rover.cam_from_mount, points, groups);
+      ceres::NumericDiffOptions nd;
+      nd.ridders_relative_initial_step_size = 1e-5;
+      const std::vector<const ceres::Manifold*>* no_manifolds = nullptr;
+      ceres::GradientChecker checker(&cost, no_manifolds, nd);
+      ceres::GradientChecker::ProbeResults results;
+      std::vector<double*> params = {x.data(), dz.data(), w, tau};
+      EXPECT_TRUE(checker.Probe(params.data(), 1e-6, &results)) << results.error_log;
     }
-    ASSERT_GT(points.size(), 10u);
-    const estimate::FrameCalibrationCost cost(rover, rover.cam_from_mount, points);
-    ceres::NumericDiffOptions nd;
-    nd.ridders_relative_initial_step_size = 1e-5;
-    const std::vector<const ceres::Manifold*>* no_manifolds = nullptr;
-    ceres::GradientChecker checker(&cost, no_manifolds, nd);
-    ceres::GradientChecker::ProbeResults results;
-    std::vector<double*> params = {x.data(), dz.data(), w, tau};
-    EXPECT_TRUE(checker.Probe(params.data(), 1e-6, &results)) << results.error_log;
-  }
 }
 
 TEST(CalibrationCost, LeftJacobianIsTheDerivativeOfExp) {

@@ -113,6 +113,122 @@ TEST(Costs, LinkBearingsGradients) {
   }
 }
 
+// A frame's tag corners with the correlated noise of fitted edges (ends_corr -0.55, a common
+// offset of 0.03 px), by link,
+// with the measurements they came from.
+struct TagCornersOfLinks {
+  measure::FrameMeasurements frame;
+  std::map<int, std::vector<PointObservation>> points;
+  std::map<int, std::vector<const measure::Measurement*>> sources;
+};
+TagCornersOfLinks CorrelatedCorners(const std::vector<double>& x, double robust,
+                                    std::uint64_t seed) {
+  TagCornersOfLinks out;
+  std::mt19937_64 rng(seed);
+  ProjectOptions po;
+  po.sigma_px = 0.3;
+  po.tag_edge_ends_corr = -0.55;
+  po.tag_edge_common_sigma_px = 0.03;
+  po.correction = false;
+  po.flow = false;
+  out.frame = Project(Rover(), Cam(), x, nullptr, 0, 0, po, rng);
+  for (const measure::Measurement& m : out.frame.measurements) {
+    PointObservation o;
+    EXPECT_TRUE(MakeSphereObservation(m.obs, robust, &o));
+    o.p_in_link = m.p_in_link;
+    out.points[m.link].push_back(o);
+    out.sources[m.link].push_back(&m);
+  }
+  return out;
+}
+
+TEST(Costs, CorrelatedTagCornersGradients) {
+  std::vector<double> x = StateAt(2.1);
+  for (const double robust : {0.0, 1.0}) {
+    TagCornersOfLinks c = CorrelatedCorners(x, robust, 5);
+    for (const char* name : {"front_axle", "rear_axle"}) {  // the links with tags
+      SCOPED_TRACE(std::string(name) + " robust " + std::to_string(robust));
+      const int l = Rover().LinkIndex(name);
+      std::vector<PointObservation> pts = c.points[l];
+      std::vector<const measure::Measurement*> ms = c.sources[l];
+      const std::vector<CorrelatedPoints> groups = GroupTagCorners(&ms, &pts);
+      ASSERT_FALSE(groups.empty());
+      LinkBearingsCost cost(std::make_shared<KinematicsCache>(Rover()), Rover().cam_from_mount, l,
+                            pts, groups);
+      ExpectGradientsOk(cost, {x.data()});
+    }
+  }
+}
+
+// Whitened as one block, a tag's residuals are its eight tangent errors weighed by the inverse
+// of their joint covariance; markers that are not tag corners stay as they were.
+TEST(Costs, ATagsCornersAreWhitenedAsOneBlock) {
+  const std::vector<double> x = StateAt(1.7);
+  TagCornersOfLinks c = CorrelatedCorners(x, 0.0, 9);
+  const int l = Rover().LinkIndex("front_axle");
+  std::vector<PointObservation> pts = c.points[l];
+  std::vector<const measure::Measurement*> ms = c.sources[l];
+  const std::size_t n = pts.size();
+  const std::vector<CorrelatedPoints> groups = GroupTagCorners(&ms, &pts);
+  ASSERT_EQ(ms.size(), n);
+  ASSERT_EQ(pts.size(), n);
+  int colour = 0;
+  for (const measure::Measurement* m : ms) colour += m->type == MeasurementType::kColourMarker;
+  ASSERT_GT(colour, 0);
+  ASSERT_EQ(groups.size(), std::size_t(n - std::size_t(colour)) / 4);  // whole tags, 4 corners
+  LinkBearingsCost cost(std::make_shared<KinematicsCache>(Rover()), Rover().cam_from_mount, l, pts,
+                        groups);
+  std::vector<double> r(2 * n);
+  const double* params[] = {x.data()};
+  ASSERT_TRUE(cost.Evaluate(params, r.data(), nullptr));
+  std::vector<Rigid3d> poses;
+  kinematics::ForwardKinematics(Rover(), x.data(), &poses);
+  for (const CorrelatedPoints& g : groups) {
+    ASSERT_EQ(g.count, 4);
+    Eigen::Matrix<double, 8, 8> C = Eigen::Matrix<double, 8, 8>::Zero();
+    Eigen::Matrix<double, 8, 1> e;
+    double chi2 = 0;
+    for (int a = 0; a < 4; ++a) {
+      const measure::Measurement& m = *ms[std::size_t(g.first + a)];
+      EXPECT_EQ(m.id.back(), char('0' + a)) << "corners in order";
+      const int b = (a + 1) % 4, c2 = (a + 2) % 4;
+      C.block<2, 2>(2 * a, 2 * a) = m.obs.cov_tangent;
+      C.block<2, 2>(2 * a, 2 * b) = m.cov_tangent_next;
+      C.block<2, 2>(2 * b, 2 * a) = m.cov_tangent_next.transpose();
+      C.block<2, 2>(2 * a, 2 * c2) = m.cov_tangent_opposite;
+      const Vec3d p = Rover().cam_from_mount * (poses[std::size_t(l)] * m.p_in_link);
+      e.segment<2>(2 * a) = camera::TangentError(m.obs.tangent_basis, p);
+      chi2 += r[std::size_t(2 * (g.first + a))] * r[std::size_t(2 * (g.first + a))] +
+              r[std::size_t(2 * (g.first + a) + 1)] * r[std::size_t(2 * (g.first + a) + 1)];
+    }
+    EXPECT_NEAR(chi2, e.dot(C.ldlt().solve(e)), 1e-9 * chi2);
+    // The independent reading differs: the correlations carry weight.
+    double chi2_iid = 0;
+    for (int a = 0; a < 4; ++a)
+      chi2_iid += e.segment<2>(2 * a).dot(
+          C.block<2, 2>(2 * a, 2 * a).ldlt().solve(Vec2d(e.segment<2>(2 * a))));
+    EXPECT_GT(std::abs(chi2 - chi2_iid), 1e-3 * chi2);
+  }
+  // Colour markers come first and keep their own whitening.
+  for (int i = 0; i < colour; ++i) {
+    const measure::Measurement& m = *ms[std::size_t(i)];
+    EXPECT_EQ(m.type, MeasurementType::kColourMarker);
+    const Vec3d p = Rover().cam_from_mount * (poses[std::size_t(l)] * m.p_in_link);
+    const Vec2d e = camera::TangentError(m.obs.tangent_basis, p);
+    const Vec2d w = pts[std::size_t(i)].sqrt_info * e;
+    EXPECT_NEAR(r[std::size_t(2 * i)], w[0], 1e-12);
+    EXPECT_NEAR(r[std::size_t(2 * i + 1)], w[1], 1e-12);
+  }
+  // A tag whose cross-covariances make its covariance indefinite keeps its corners apart.
+  std::vector<measure::Measurement> bad;
+  for (const measure::Measurement* m : c.sources[l]) bad.push_back(*m);
+  for (measure::Measurement& m : bad) m.cov_tangent_opposite = 5 * m.obs.cov_tangent;
+  std::vector<const measure::Measurement*> bad_ms;
+  for (const measure::Measurement& m : bad) bad_ms.push_back(&m);
+  std::vector<PointObservation> bad_pts = c.points[l];
+  EXPECT_TRUE(GroupTagCorners(&bad_ms, &bad_pts).empty());
+}
+
 TEST(Costs, WheelFlowGradients) {
   std::vector<double> x = StateAt(2.1), xp = StateAt(2.0);
   std::mt19937_64 rng(3);
@@ -363,6 +479,60 @@ TEST(JointEstimator, NoisyMeasurementsLandInsideTheReportedCovariance) {
   for (int s = 0; s < n; ++s) {
     const double frac = double(within_2sigma[std::size_t(s)]) / samples;
     EXPECT_GT(frac, 0.85) << Rover().state_names[std::size_t(s)];
+  }
+}
+
+// Tag corners whose errors are correlated along shared edges, as fitted corners' are: with the
+// cross-covariances whitened the estimate lands inside its covariance; read as independent
+// corners, the same data give a covariance far too wide.
+TEST(JointEstimator, CorrelatedTagCornersLandInsideTheReportedCovariance) {
+  const int seeds = 10, frames = 12, n = Rover().num_states();
+  ProjectOptions po;
+  po.sigma_px = 0.3;
+  po.tag_edge_ends_corr = -0.55;
+  po.tag_edge_common_sigma_px = 0.03;
+  po.correction_sigma_px = 0.5;
+  po.flow_sigma_px = 0.3;
+  const std::vector<int> axle = {
+      Rover().StateIndex("front_axle_roll"), Rover().StateIndex("rear_axle_roll"),
+      Rover().StateIndex("front_axle_height"), Rover().StateIndex("rear_axle_height")};
+  for (const int s : axle) ASSERT_GE(s, 0);
+  for (const bool drop_cross : {false, true}) {
+    SCOPED_TRACE(drop_cross ? "read as independent" : "whitened together");
+    double nees = 0, nees_axle = 0;
+    int samples = 0;
+    for (int seed = 0; seed < seeds; ++seed) {
+      JointEstimator est(Rover());
+      const auto estimates = RunDrive(est, frames, po, 300 + std::uint64_t(seed),
+                                      [&](int, measure::FrameMeasurements* f) {
+                                        if (drop_cross)
+                                          for (measure::Measurement& m : f->measurements) {
+                                            m.cov_tangent_next.setZero();
+                                            m.cov_tangent_opposite.setZero();
+                                          }
+                                      });
+      for (int k = 0; k < frames; ++k) {
+        const StateEstimate& e = estimates[std::size_t(k)];
+        ASSERT_TRUE(e.status.estimated);
+        const std::vector<double> x = StateAt(0.1 * k);
+        Eigen::VectorXd err(n);
+        for (int s = 0; s < n; ++s) err[s] = e.state[s] - x[std::size_t(s)];
+        nees += err.dot(e.covariance.ldlt().solve(err)) / n;
+        for (const int s : axle) nees_axle += err[s] * err[s] / e.covariance(s, s) / 4;
+        ++samples;
+      }
+    }
+    nees /= samples;
+    nees_axle /= samples;
+    const double tol = 3 * std::sqrt(2.0 / (n * seeds));
+    std::printf("%s: NEES/dof %.2f, axle joints %.2f\n",
+                drop_cross ? "read as independent" : "whitened together", nees, nees_axle);
+    if (!drop_cross) {
+      EXPECT_NEAR(nees, 1.0, tol) << "NEES per dof";
+      EXPECT_NEAR(nees_axle, 1.0, 3 * std::sqrt(2.0 / (4 * seeds))) << "axle NEES per dof";
+    } else {
+      EXPECT_LT(nees_axle, 0.75) << "axle NEES per dof of the independent reading";
+    }
   }
 }
 

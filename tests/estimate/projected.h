@@ -3,9 +3,15 @@
 // pixel noise of a given sigma (0: exact bearings). Shared by the estimator tests and benchmark.
 #pragma once
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <map>
 #include <random>
+#include <string>
 #include <vector>
+
+#include <Eigen/Cholesky>
 
 #include "optikin/camera/sphere.h"
 #include "optikin/measure/measurer.h"
@@ -45,6 +51,10 @@ inline std::vector<double> StateAt(double t) {
 
 struct ProjectOptions {
   double sigma_px = 0;  // tags and colour markers
+  // Non-zero: a tag's corners get the correlated noise of corners fitted as the intersections
+  // of its edges' lines (measure::TagCornerCovariance), with their cross-covariances reported.
+  double tag_edge_ends_corr = 0;
+  double tag_edge_common_sigma_px = 0;  // with it, an offset common to a tag's four edges
   double correction_sigma_px = 0.5;
   double flow_sigma_px = 0.2;
   int tracks_per_wheel = 40;
@@ -61,7 +71,56 @@ inline measure::FrameMeasurements Project(const optikin::kinematics::RoverModel&
                                           const ProjectOptions& o, std::mt19937_64& rng) {
   measure::FrameMeasurements f;
   f.timestamp_ns = t;
-  for (measure::Measurement m : measure::ProjectModelPoints(rover, cam, state.data())) {
+  const std::vector<measure::Measurement> model =
+      measure::ProjectModelPoints(rover, cam, state.data());
+  const bool correlated = o.tag_edge_ends_corr != 0 && o.sigma_px > 0;
+  if (correlated) {
+    // Each tag seen whole: its eight pixel values drawn jointly.
+    std::map<std::string, std::array<int, 4>> tags;
+    for (std::size_t i = 0; i < model.size(); ++i) {
+      const measure::Measurement& m = model[i];
+      if (m.type != measure::MeasurementType::kTagCorner) continue;
+      const std::size_t colon = m.id.find(':');
+      auto& idx =
+          tags.try_emplace(m.id.substr(0, colon), std::array<int, 4>{-1, -1, -1, -1}).first->second;
+      idx[std::size_t(std::stoi(m.id.substr(colon + 1)))] = int(i);
+    }
+    std::normal_distribution<double> g(0, 1);
+    for (const auto& [tag, idx] : tags) {
+      if (std::find(idx.begin(), idx.end(), -1) != idx.end()) continue;
+      std::array<Vec2d, 4> q;
+      for (std::size_t k = 0; k < 4; ++k) q[k] = model[std::size_t(idx[k])].pixel;
+      Eigen::Matrix<double, 8, 8> C;
+      if (!measure::TagCornerCovariance(q, o.sigma_px, o.tag_edge_ends_corr,
+                                        o.tag_edge_common_sigma_px, 0, &C))
+        continue;
+      Eigen::Matrix<double, 8, 1> z;
+      for (int r = 0; r < 8; ++r) z[r] = g(rng);
+      const Eigen::Matrix<double, 8, 1> d = C.llt().matrixL() * z;
+      std::array<measure::Measurement, 4> out;
+      std::array<Mat2d, 4> M;
+      bool ok = true;
+      for (std::size_t k = 0; k < 4 && ok; ++k) {
+        out[k] = model[std::size_t(idx[k])];
+        out[k].pixel = q[k] + d.segment<2>(2 * int(k));
+        ok = optikin::camera::PixelToBearing(cam, out[k].pixel,
+                                             C.block<2, 2>(2 * int(k), 2 * int(k)), &out[k].obs) &&
+             optikin::camera::TangentFromPixelJacobian(cam, out[k].obs.bearing,
+                                                       out[k].obs.tangent_basis, &M[k]);
+      }
+      if (!ok) continue;
+      for (std::size_t k = 0; k < 4; ++k) {
+        const int k1 = int(k + 1) % 4, k2 = int(k + 2) % 4;
+        out[k].cov_tangent_next =
+            M[k] * C.block<2, 2>(2 * int(k), 2 * k1) * M[std::size_t(k1)].transpose();
+        out[k].cov_tangent_opposite =
+            M[k] * C.block<2, 2>(2 * int(k), 2 * k2) * M[std::size_t(k2)].transpose();
+        f.measurements.push_back(out[k]);
+      }
+    }
+  }
+  for (measure::Measurement m : model) {
+    if (correlated && m.type == measure::MeasurementType::kTagCorner) continue;
     if (m.type == measure::MeasurementType::kCorrectionMarker) {
       if (!o.correction) continue;
       const double s = o.correction_sigma_px > 0 ? o.correction_sigma_px : 0.01;

@@ -75,6 +75,45 @@ TEST(MeasurementsIo, ALineMustHoldFiniteUnitBearingsAndPositiveCovariances) {
                    {"line 3", "expected a frame object"});
 }
 
+// A tag corner's cross-covariances with the other corners are written when it has them, read back
+// exactly, and refused on anything but a tag corner.
+TEST(MeasurementsIo, ATagCornersCrossCovarianceRoundTrips) {
+  measure::FrameMeasurements f;
+  f.timestamp_ns = 12;
+  measure::Measurement m;
+  m.type = measure::MeasurementType::kTagCorner;
+  m.link_name = "front_axle";
+  m.id = "3:1";
+  m.obs.bearing = Vec3d(0.1, -0.2, 0.9).normalized();
+  m.obs.cov_tangent << 2e-7, 1e-8, 1e-8, 3e-7;
+  m.cov_tangent_next << -9e-8, 2e-9, -3e-9, -1.1e-7;
+  m.cov_tangent_opposite << 4e-9, 1e-10, -2e-10, 5e-9;
+  f.measurements.push_back(m);
+  m.id = "3:2";
+  m.cov_tangent_next.setZero();
+  m.cov_tangent_opposite.setZero();
+  f.measurements.push_back(m);
+  const std::string line = MeasurementsToJsonLine(f);
+  EXPECT_EQ(line.find("cov_tangent_next"), line.rfind("cov_tangent_next")) << "written once";
+  const measure::FrameMeasurements back = ParseMeasurementsLine(line, "m.jsonl", 1);
+  ASSERT_EQ(back.measurements.size(), 2u);
+  EXPECT_EQ(back.measurements[0].cov_tangent_next, f.measurements[0].cov_tangent_next);
+  EXPECT_EQ(back.measurements[0].cov_tangent_opposite, f.measurements[0].cov_tangent_opposite);
+  EXPECT_TRUE(back.measurements[1].cov_tangent_next.isZero(0));
+  EXPECT_TRUE(back.measurements[1].cov_tangent_opposite.isZero(0));
+  const std::string colour =
+      R"({"type":"colour_marker","link":"front_axle","id":"A","pixel":[1,2],)"
+      R"("bearing":[0,0,1],"cov_tangent":[1e-6,0,0,1e-6],)"
+      R"("cov_tangent_next":[1e-7,0,0,1e-7]})";
+  ExpectInputError([&] { ParseMeasurementsLine(Line(colour), "m.jsonl", 4); },
+                   {"m.jsonl", "line 4: cov_tangent_next", "only tag corners"});
+  std::string bad = line;
+  const std::size_t first = bad.find("\"cov_tangent_next\":[") + 20;
+  bad.replace(first, bad.find(',', first) - first, "\"x\"");
+  ExpectInputError([&] { ParseMeasurementsLine(bad, "m.jsonl", 5); },
+                   {"line 5: cov_tangent_next", "expected a number"});
+}
+
 TEST(MeasurementsIo, AFileCutShortLosesItsLastLineWithAWarning) {
   const std::string path =
       (std::filesystem::temp_directory_path() / ("optikin_cut_" + std::to_string(getpid())))

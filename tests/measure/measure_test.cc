@@ -78,6 +78,29 @@ TEST(Measure, TrackedTagCornersLandOnTheTruth) {
       nees += d.dot(m->obs.cov_tangent.inverse() * d) / 2;
       ++n;
     }
+    // Each tag's corners share edges: their joint covariance is positive definite, and the two
+    // ends of an edge are anti-correlated across it.
+    for (std::size_t t = 0; t + 4 <= corners.size(); t += 4) {
+      Eigen::Matrix<double, 8, 8> C = Eigen::Matrix<double, 8, 8>::Zero();
+      for (int a = 0; a < 4; ++a) {
+        const Measurement& m = *corners[t + std::size_t(a)];
+        ASSERT_EQ(m.id.back(), char('0' + a));
+        ASSERT_FALSE(m.cov_tangent_next.isZero(0)) << m.id;
+        const int b = (a + 1) % 4;
+        C.block<2, 2>(2 * a, 2 * a) = m.obs.cov_tangent;
+        C.block<2, 2>(2 * a, 2 * b) = m.cov_tangent_next;
+        C.block<2, 2>(2 * b, 2 * a) = m.cov_tangent_next.transpose();
+        C.block<2, 2>(2 * a, 2 * ((a + 2) % 4)) = m.cov_tangent_opposite;
+        // Across the edge from this corner to the next, on the sphere.
+        const Vec3d e3 = corners[t + std::size_t(b)]->obs.bearing - m.obs.bearing;
+        const Vec3d n3 = m.obs.bearing.cross(e3).normalized();
+        const Vec2d na = m.obs.tangent_basis.transpose() * n3;
+        const Vec2d nb = corners[t + std::size_t(b)]->obs.tangent_basis.transpose() * n3;
+        EXPECT_LT(na.dot(m.cov_tangent_next * nb), 0) << m.id;
+      }
+      EXPECT_TRUE(C.isApprox(C.transpose(), 1e-9)) << corners[t]->id;
+      EXPECT_EQ(C.llt().info(), Eigen::Success) << corners[t]->id;
+    }
   }
   const double rms = std::sqrt(sum2 / n);
   std::printf("tracked corners: RMS %.3f px, max %.3f px, mean NEES/dof %.2f over %d\n", rms, worst,

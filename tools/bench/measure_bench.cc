@@ -56,6 +56,16 @@ void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, Measu
   // quarter of the second.
   double tag_mean2 = 0, tag_corner2 = 0;
   std::size_t ntags = 0;
+  // The errors of an edge's two end corners along the edge's normal: their correlation.
+  double ends_ab = 0, ends_aa = 0, ends_bb = 0;
+  // Per tag with all four corners, against the covariance reported for them jointly (with the
+  // cross-covariances of corners that share an edge): the squared whitened error of the eight
+  // values, and of the tag's mean position.
+  double tag_nees = 0, tag_mean_nees = 0;
+  // Corner errors along the outward diagonal from the tag's centre (> 0: the tag seen larger).
+  double radial = 0;
+  Vec2d mean_err = Vec2d::Zero();  // the corners' mean error in the fisheye image [px]
+  double from_centre = 0;          // along the direction from the image centre [px]
   MeasureTimes sum;
   for (auto _ : state) {
     const std::size_t i = k++ % f.images.size();
@@ -74,6 +84,8 @@ void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, Measu
     for (const auto& m : ProjectModelPoints(f.setup.rover, f.setup.camera, f.states[i].data()))
       truth[m.id] = m;
     std::map<std::string, std::vector<Vec2d>> tag_errors;  // corner errors by tag id
+    std::map<std::string, std::vector<Vec2d>> tag_truth;   // their true pixels
+    std::map<std::string, std::vector<std::pair<const Measurement*, Vec2d>>> tag_tangent;
     for (const auto& m : fm.measurements) {
       if (m.type != type) continue;
       ++count;
@@ -82,8 +94,10 @@ void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, Measu
       f.setup.camera.Project(m.obs.bearing, &uv);
       err2 += (uv - truth.at(m.id).pixel).squaredNorm();
       tag_errors[m.id.substr(0, m.id.find(':'))].push_back(uv - truth.at(m.id).pixel);
+      tag_truth[m.id.substr(0, m.id.find(':'))].push_back(truth.at(m.id).pixel);
       const Vec2d d = camera::TangentError(m.obs.tangent_basis, truth.at(m.id).obs.bearing);
       nees += d.dot(m.obs.cov_tangent.inverse() * d) / 2;
+      tag_tangent[m.id.substr(0, m.id.find(':'))].push_back({&m, d});
       ++nerr;
     }
     for (const auto& [tag, e] : tag_errors) {
@@ -92,6 +106,36 @@ void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, Measu
       tag_mean2 += mean.squaredNorm();
       for (const Vec2d& x : e) tag_corner2 += 0.25 * x.squaredNorm();
       ++ntags;
+      const auto& tt = tag_tangent.at(tag);
+      Eigen::Matrix<double, 8, 8> C = Eigen::Matrix<double, 8, 8>::Zero();
+      Eigen::Matrix<double, 8, 1> dd;
+      Eigen::Matrix<double, 2, 8> T;  // the mean's tangent offset at corner 0's bearing
+      for (int a = 0; a < 4; ++a) {
+        const Measurement& ma = *tt[std::size_t(a)].first;
+        C.block<2, 2>(2 * a, 2 * a) = ma.obs.cov_tangent;
+        C.block<2, 2>(2 * a, 2 * ((a + 1) % 4)) = ma.cov_tangent_next;
+        C.block<2, 2>(2 * ((a + 1) % 4), 2 * a) = ma.cov_tangent_next.transpose();
+        C.block<2, 2>(2 * a, 2 * ((a + 2) % 4)) = ma.cov_tangent_opposite;
+        dd.segment<2>(2 * a) = tt[std::size_t(a)].second;
+        T.block<2, 2>(0, 2 * a) =
+            0.25 * tt[0].first->obs.tangent_basis.transpose() * ma.obs.tangent_basis;
+      }
+      tag_nees += dd.dot(C.ldlt().solve(dd)) / 8;
+      const Vec2d mean_t = T * dd;
+      tag_mean_nees += mean_t.dot((T * C * T.transpose()).inverse() * mean_t) / 2;
+      const std::vector<Vec2d>& p = tag_truth.at(tag);
+      const Vec2d centre = 0.25 * (p[0] + p[1] + p[2] + p[3]);
+      for (std::size_t j = 0; j < 4; ++j) radial += (p[j] - centre).normalized().dot(e[j]) / 4;
+      mean_err += mean;
+      from_centre += (centre - Vec2d(639.5, 511.5)).normalized().dot(mean);
+      for (std::size_t j = 0; j < 4; ++j) {
+        const Vec2d d = (p[(j + 1) % 4] - p[j]).normalized();
+        const Vec2d nrm(-d.y(), d.x());
+        const double a = nrm.dot(e[j]), b = nrm.dot(e[(j + 1) % 4]);
+        ends_ab += a * b;
+        ends_aa += a * a;
+        ends_bb += b * b;
+      }
     }
     state.ResumeTiming();
   }
@@ -117,6 +161,17 @@ void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, Measu
   // (1: independent; below 1: the corners' errors cancel in the tag's position).
   if (ntags > 0 && tag_corner2 > 0)
     state.counters["tag_mean_vs_iid"] = std::sqrt(tag_mean2 / (0.25 * tag_corner2));
+  if (ntags > 0) {
+    state.counters["tag_nees_per_dof"] = tag_nees / double(ntags);
+    state.counters["tag_mean_nees_per_dof"] = tag_mean_nees / double(ntags);
+    state.counters["radial_px"] = radial / double(ntags);
+    state.counters["mean_x_px"] = mean_err.x() / double(ntags);
+    state.counters["mean_y_px"] = mean_err.y() / double(ntags);
+    state.counters["from_centre_px"] = from_centre / double(ntags);
+  }
+  // -1..1; 0 for independent corners (docs/measurements.md, "Corners that share an edge").
+  if (ends_aa > 0 && ends_bb > 0)
+    state.counters["edge_ends_corr"] = ends_ab / std::sqrt(ends_aa * ends_bb);
 }
 
 MeasureOptions Only(bool tags, bool colour, bool correction, bool flow) {

@@ -30,8 +30,22 @@ int main(int argc, char** argv) {
       auto xp = io::InterpolateJoints(*log.truth, rig.rover.state_names, f.prev_timestamp_ns);
       auto kin = std::make_shared<KinematicsCache>(rig.rover),
            kp = std::make_shared<KinematicsCache>(rig.rover);
-      for (auto& m : f.measurements) {
+      auto add = [&](const measure::Measurement& m, const double* r) {
         std::string key = measure::TypeName(m.type);
+        const double e2 = r[0] * r[0] + r[1] * r[1];
+        if (e2 > 100) key += "_outlier";
+        acc[key].first += e2;
+        acc[key].second += 2;
+        if (m.type != measure::MeasurementType::kFlow) {
+          acc[key + ":" + m.link_name].first += e2;
+          acc[key + ":" + m.link_name].second += 2;
+        }
+      };
+      // Points by link, a tag's correlated corners whitened together as the estimators do (a
+      // corner's two values are then its innovation given the tag's corners before it).
+      std::map<int, std::vector<PointObservation>> points;
+      std::map<int, std::vector<const measure::Measurement*>> sources;
+      for (auto& m : f.measurements) {
         double r[2];
         if (m.type == measure::MeasurementType::kFlow) {
           if (!f.prev_timestamp_ns) continue;
@@ -43,22 +57,23 @@ int main(int argc, char** argv) {
                           {o});
           const double* pp[2] = {x.data(), xp.data()};
           if (!c.Evaluate(pp, r, nullptr)) continue;
+          add(m, r);
         } else {
           PointObservation o;
           if (!MakeSphereObservation(m.obs, 0, &o)) continue;
           o.p_in_link = m.p_in_link;
-          LinkBearingsCost c(kin, rig.rover.cam_from_mount, m.link, {o});
-          const double* pp[1] = {x.data()};
-          c.Evaluate(pp, r, nullptr);
+          points[m.link].push_back(o);
+          sources[m.link].push_back(&m);
         }
-        double e2 = r[0] * r[0] + r[1] * r[1];
-        if (e2 > 100) key += "_outlier";
-        acc[key].first += e2;
-        acc[key].second += 2;
-        if (m.type != measure::MeasurementType::kFlow) {
-          acc[key + ":" + m.link_name].first += e2;
-          acc[key + ":" + m.link_name].second += 2;
-        }
+      }
+      for (auto& [link, obs] : points) {
+        auto groups = GroupTagCorners(&sources[link], &obs);
+        const std::size_t n = obs.size();
+        LinkBearingsCost c(kin, rig.rover.cam_from_mount, link, std::move(obs), std::move(groups));
+        std::vector<double> r(2 * n);
+        const double* pp[1] = {x.data()};
+        if (!c.Evaluate(pp, r.data(), nullptr)) continue;
+        for (std::size_t i = 0; i < n; ++i) add(*sources[link][i], &r[2 * i]);
       }
     }
     for (auto& [k, v] : acc)

@@ -11,6 +11,7 @@
 
 #include "optikin/camera/sphere.h"
 #include "optikin/estimate/kinematics_jacobian.h"
+#include "optikin/measure/measurement.h"
 
 namespace optikin::estimate {
 
@@ -68,12 +69,38 @@ struct PointObservation : SphereObservation {
   Vec3d p_in_link = Vec3d::Zero();
 };
 
+// Points of one cost whose tangent errors are correlated (a tag's corners share fitted edges),
+// whitened together: their residual rows [2 first, 2 (first + count)), computed with each
+// point's own sqrt_info set to the identity, are multiplied by `sqrt_info` (lower triangular,
+// sqrt_info^T sqrt_info = cov^-1 for their joint 2 count x 2 count tangent covariance). Point
+// i's two rows are then its innovation given the points before it in the group, and a robust
+// loss acts on them as on an independent point's.
+struct CorrelatedPoints {
+  int first = 0;
+  int count = 0;
+  Eigen::MatrixXd sqrt_info;
+};
+// The whitening of `count` points from their joint tangent covariance; false when it is not
+// positive definite (or not finite).
+bool MakeCorrelatedPoints(int first, const Eigen::MatrixXd& cov, CorrelatedPoints* out);
+
+// The tag corners among `points` (built from `measurements`, one to one, by the caller) that
+// report cross-covariances with the tag's other corners (measure::Measurement::
+// cov_tangent_next, cov_tangent_opposite): each
+// tag's corners are moved together, in corner order, their own sqrt_info set to the identity,
+// and returned as one group. A tag whose joint covariance is not positive definite keeps its
+// corners independent. `measurements` is reordered with `points`.
+template <typename Point>
+std::vector<CorrelatedPoints> GroupTagCorners(
+    std::vector<const measure::Measurement*>* measurements, std::vector<Point>* points);
+
 // All the points seen on one link (tag corners, colour markers, correction markers).
 // Parameter blocks: {state (N)}. Residuals: 2 per point.
 class LinkBearingsCost : public ceres::CostFunction {
  public:
   LinkBearingsCost(std::shared_ptr<KinematicsCache> kin, const kinematics::Rigid3d& cam_from_mount,
-                   int link, std::vector<PointObservation> points);
+                   int link, std::vector<PointObservation> points,
+                   std::vector<CorrelatedPoints> groups = {});
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
@@ -82,6 +109,7 @@ class LinkBearingsCost : public ceres::CostFunction {
   kinematics::Rigid3d cam_from_mount_;
   int link_;
   std::vector<PointObservation> points_;
+  std::vector<CorrelatedPoints> groups_;
 };
 
 // One frame of a calibration (docs/calibration.md): every point seen on the rover's links in the
@@ -99,15 +127,17 @@ class FrameCalibrationCost : public ceres::CostFunction {
  public:
   FrameCalibrationCost(const kinematics::RoverModel& model,
                        const kinematics::Rigid3d& cam_from_mount_nominal,
-                       std::vector<LinkPoint> points);
+                       std::vector<LinkPoint> points, std::vector<CorrelatedPoints> groups = {});
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
   const std::vector<LinkPoint>& points() const { return points_; }
+  const std::vector<CorrelatedPoints>& groups() const { return groups_; }
 
  private:
   mutable KinematicsJacobian kin_;
   kinematics::Rigid3d cam_from_mount_nominal_;
   std::vector<LinkPoint> points_;
+  std::vector<CorrelatedPoints> groups_;
   mutable std::vector<double> at_;  // state + offsets
 };
 

@@ -43,6 +43,14 @@ struct Measurement {
   Vec3d p_in_link = Vec3d::Zero();  // the model point (tag corner, marker centre; flow: unused)
   Vec2d pixel = Vec2d::Zero();      // in this frame's image, OpenCV convention
   camera::BearingMeasurement obs;   // bearing in the camera frame and its tangent covariance
+  // Tag corners: the cross-covariances E[d d_next^T] and E[d d_opposite^T] [rad^2] of this
+  // corner's tangent error d with those of the tag's next corner (id "<tag id>:<k + 1 mod 4>")
+  // and of the one across the tag ("<tag id>:<k + 2 mod 4>"), each in its own tangent basis.
+  // The corners lie on fitted edges: an edge's angle error moves its two ends oppositely, and
+  // an error common to the four edges moves all four corners out or in together
+  // (docs/measurements.md, "Corners that share an edge"). Zero: independent.
+  Mat2d cov_tangent_next = Mat2d::Zero();
+  Mat2d cov_tangent_opposite = Mat2d::Zero();
   // Correction markers: the wheel angle the marker's position implies, in [0, 2 pi), and its
   // standard deviation [rad] (the estimator picks the 2 pi branch nearest its prediction).
   double wheel_angle = 0;

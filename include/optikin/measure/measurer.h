@@ -3,6 +3,7 @@
 // (docs/measurements.md). Images come in as plain RGB; OpenCV and libapriltag stay inside.
 #pragma once
 
+#include <array>
 #include <memory>
 #include <vector>
 
@@ -34,6 +35,19 @@ struct MeasureOptions {
   // libapriltag's corners (docs/measurements.md).
   double tag_sigma_floor_px = 0.02;
   double tag_sigma_detector_floor_px = 0.05;
+  // How a tag's four corners err together (docs/measurements.md, "Corners that share an
+  // edge"; they set each corner's cov_tangent_next and cov_tangent_opposite), for fitted edges
+  // and for libapriltag's, measured on rendered frames:
+  // - the correlation of an edge's two end corners across it (its angle error moves them
+  //   oppositely); 0: independent;
+  double tag_edge_ends_corr = -0.6;
+  double tag_edge_ends_corr_detector = -0.35;
+  // - the sd of an offset common to the four edges [view px] (the tag seen larger or smaller);
+  double tag_edge_common_sigma_px = 0.002;
+  double tag_edge_common_sigma_detector_px = 0.015;
+  // - the sd of a shift of the whole tag [view px]: rendered tags are seen ~0.005 px further
+  //   from the image centre than they are, in every frame.
+  double tag_shift_sigma_px = 0.006;
   double tag_sigma_full_frame_px = 0.4;  // corner sigma from full-frame (raw fisheye) detection
   // Colour markers.
   double colour_gate_px = 14;       // search window beyond the predicted marker outline
@@ -82,6 +96,21 @@ class Measurer {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// The noise of a tag's four corners (pixels of one image, in order around the tag) found as the
+// intersections of its edges' fitted lines, edge j running from corner j to corner j + 1:
+// - each end of an edge is off across it by `sigma_px`, the two ends of one edge with
+//   correlation `ends_corr` (an angle error moves them oppositely), edges independent;
+// - all four edges are off outwards together by a common offset of sd `common_sigma_px`
+//   (what blur and the edge finder leave in the tag's apparent size);
+// - and the whole tag is shifted by a 2-d offset of sd `shift_sigma_px` per axis.
+// Gives the 8 x 8 covariance [px^2] of (corner 0 x, y, corner 1 x, y, ...); for a square and
+// no common term, each corner's block is (sigma_px^2 I) and corners across the tag are
+// independent (docs/measurements.md, "Corners that share an edge"). False when two adjacent
+// edges are within ~6 degrees of parallel.
+bool TagCornerCovariance(const std::array<Vec2d, 4>& corners_px, double sigma_px, double ends_corr,
+                         double common_sigma_px, double shift_sigma_px,
+                         Eigen::Matrix<double, 8, 8>* cov_px);
 
 // Where the tag corners and marker centres of `rover` project for a state: the model points
 // that `Measure` reports, in the same schema, with a zero covariance. Points facing away from
