@@ -53,16 +53,18 @@ void RobustRows(double g, double dg, const double* r, double* J, int cols) {
   }
 }
 
-// A group's rows of the residual (and of one row-major Jacobian block of `cols` columns,
-// unless null) multiplied by its sqrt_info.
-void WhitenGroup(const CorrelatedPoints& g, double* residuals, double* J, int cols) {
-  const int rows = 2 * g.count;
-  Eigen::Map<Eigen::VectorXd> r(residuals + 2 * g.first, rows);
-  r = g.sqrt_info.triangularView<Eigen::Lower>() * r;
-  if (!J) return;
+// A group's rows of a row-major Jacobian block of `cols` columns multiplied by its sqrt_info.
+void WhitenRows(const CorrelatedPoints& g, double* J, int cols) {
   Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Jg(
-      J + std::size_t(2 * g.first) * std::size_t(cols), rows, cols);
+      J + std::size_t(2 * g.first) * std::size_t(cols), 2 * g.count, cols);
   Jg = g.sqrt_info.triangularView<Eigen::Lower>() * Jg;
+}
+
+// A group's rows of the residual (and of one Jacobian block, unless null) whitened.
+void WhitenGroup(const CorrelatedPoints& g, double* residuals, double* J, int cols) {
+  Eigen::Map<Eigen::VectorXd> r(residuals + 2 * g.first, 2 * g.count);
+  r = g.sqrt_info.triangularView<Eigen::Lower>() * r;
+  if (J) WhitenRows(g, J, cols);
 }
 
 }  // namespace
@@ -189,14 +191,25 @@ void ScatterRows(const double* J, int stride, int first, const std::vector<int>&
 LinkBearingsCost::LinkBearingsCost(std::shared_ptr<KinematicsCache> kin,
                                    const Rigid3d& cam_from_mount, int link,
                                    std::vector<PointObservation> points,
-                                   std::vector<CorrelatedPoints> groups)
+                                   std::vector<CorrelatedPoints> groups, bool polar_bias)
     : kin_(std::move(kin)),
       cam_from_mount_(cam_from_mount),
       link_(link),
       points_(std::move(points)),
-      groups_(std::move(groups)) {
+      groups_(std::move(groups)),
+      polar_bias_(polar_bias) {
   set_num_residuals(int(2 * points_.size()));
   mutable_parameter_block_sizes()->push_back(kin_->model().num_states());
+  if (polar_bias_) mutable_parameter_block_sizes()->push_back(1);
+}
+
+Vec2d PolarBiasDirection(const Mat32d& basis, const Vec3d& bearing) {
+  const Vec3d b = bearing.normalized();
+  // d b / d theta for theta the angle from +z: along b (b . z) - z, of length sin(theta).
+  const Vec3d t = b * b.z() - Vec3d::UnitZ();
+  const double len = t.norm();
+  if (!(len > 1e-9)) return Vec2d::Zero();
+  return basis.transpose() * (t / len);
 }
 
 bool LinkBearingsCost::Evaluate(double const* const* parameters, double* residuals,
@@ -213,26 +226,44 @@ bool LinkBearingsCost::Evaluate(double const* const* parameters, double* residua
   Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor, 2, kMaxStates> Jr(2, k);
   // Each point's rows (whitened by its own sqrt_info), then the groups' joint whitening, then
   // the robust losses.
+  const double beta = polar_bias_ ? parameters[1][0] : 0.0;
+  double* Jb = polar_bias_ && jacobians ? jacobians[1] : nullptr;
   for (std::size_t i = 0; i < points_.size(); ++i) {
     const PointObservation& o = points_[i];
     const Vec3d p_in_cam = cam_from_link * o.p_in_link;
     if (!(p_in_cam.squaredNorm() > 0)) return false;
     double* r = residuals + 2 * i;
-    if (!J) {
-      SphereResidual(o, p_in_cam, r, nullptr);
-      continue;
-    }
     Mat23d dr_dp;
-    SphereResidual(o, p_in_cam, r, &dr_dp);
+    SphereResidual(o, p_in_cam, r, J ? &dr_dp : nullptr);
+    if (polar_bias_) {
+      const Vec2d lt = o.sqrt_info * o.polar_bias_tangent;
+      r[0] += beta * lt[0];
+      r[1] += beta * lt[1];
+      if (Jb) {
+        Jb[2 * i] = lt[0];
+        Jb[2 * i + 1] = lt[1];
+      }
+    }
+    if (!J) continue;
     kin.PointJacobianCompact(link_, mount_from_link * o.p_in_link, Jc.data());
-    const Mat23d dr_dpm = dr_dp * cam_from_mount_.R;
-    Jr.noalias() = dr_dpm * Jc;
+    Jr.noalias() = (dr_dp * cam_from_mount_.R) * Jc;
     ScatterRows(Jr.data(), k, 0, cols, n, J + 2 * i * std::size_t(n));
   }
-  for (const CorrelatedPoints& g : groups_) WhitenGroup(g, residuals, J, n);
-  for (std::size_t i = 0; i < points_.size(); ++i)
-    RobustifyInPlace(points_[i].robust_scale, residuals + 2 * i,
-                     J ? J + 2 * i * std::size_t(n) : nullptr, n);
+  for (const CorrelatedPoints& g : groups_) {
+    WhitenGroup(g, residuals, J, n);
+    if (Jb) WhitenRows(g, Jb, 1);
+  }
+  for (std::size_t i = 0; i < points_.size(); ++i) {
+    const double c = points_[i].robust_scale;
+    if (!(c > 0)) continue;
+    double* r = residuals + 2 * i;
+    double g, dg;
+    CauchyFactors(c, r, &g, &dg);
+    if (J) RobustRows(g, dg, r, J + 2 * i * std::size_t(n), n);
+    if (Jb) RobustRows(g, dg, r, Jb + 2 * i, 1);
+    r[0] *= g;
+    r[1] *= g;
+  }
   return true;
 }
 
@@ -308,13 +339,7 @@ bool FrameCalibrationCost::Evaluate(double const* const* parameters, double* res
   for (const CorrelatedPoints& g : groups_) {
     WhitenGroup(g, residuals, nullptr, 0);
     for (int b = 0; b < 4 && want_J; ++b)
-      if (jacobians[b]) {
-        // The residual rows are whitened once; each block's rows on their own.
-        double* Jb = jacobians[b] + std::size_t(2 * g.first) * std::size_t(block_cols[b]);
-        Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Jg(
-            Jb, 2 * g.count, block_cols[b]);
-        Jg = g.sqrt_info.triangularView<Eigen::Lower>() * Jg;
-      }
+      if (jacobians[b]) WhitenRows(g, jacobians[b], block_cols[b]);
   }
   for (std::size_t i = 0; i < points_.size(); ++i) {
     const double c = points_[i].robust_scale;

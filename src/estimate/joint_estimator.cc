@@ -167,6 +167,9 @@ struct JointEstimator::Impl {
 
     // Measurements, grouped by link.
     auto kin = std::make_shared<KinematicsCache>(rover);
+    double polar_bias = 0;  // [rad], the frame's nuisance parameter (docs/estimation.md)
+    const bool with_bias = opt.use_tags && opt.tag_polar_bias_sigma > 0;
+    std::map<int, bool> link_has_tags;
     std::map<int, std::vector<PointObservation>> points;
     std::map<int, std::vector<const measure::Measurement*>> point_sources;
     for (const measure::Measurement& m : frame.measurements) {
@@ -196,16 +199,29 @@ struct JointEstimator::Impl {
       PointObservation o;
       if (!MakeSphereObservation(m.obs, scale, &o)) continue;
       o.p_in_link = m.p_in_link;
+      if (with_bias && m.type == MeasurementType::kTagCorner) {
+        o.polar_bias_tangent = PolarBiasDirection(o.basis, m.obs.bearing);
+        link_has_tags[m.link] = true;
+      }
       points[m.link].push_back(o);
       point_sources[m.link].push_back(&m);
       ++st.used[std::size_t(m.type)];
     }
+    if (!link_has_tags.empty())
+      problem.AddResidualBlock(
+          new GaussianPriorCost(Eigen::VectorXd::Zero(1),
+                                Eigen::MatrixXd::Constant(1, 1, 1 / opt.tag_polar_bias_sigma)),
+          nullptr, &polar_bias);
     for (auto& [link, obs] : points) {
       // A tag's corners share fitted edges: whitened together (docs/estimation.md).
       std::vector<CorrelatedPoints> groups = GroupTagCorners(&point_sources[link], &obs);
-      problem.AddResidualBlock(
-          new LinkBearingsCost(kin, rover.cam_from_mount, link, std::move(obs), std::move(groups)),
-          nullptr, x.data());
+      const bool bias = link_has_tags.count(link) > 0;
+      auto* cost = new LinkBearingsCost(kin, rover.cam_from_mount, link, std::move(obs),
+                                        std::move(groups), bias);
+      if (bias)
+        problem.AddResidualBlock(cost, nullptr, x.data(), &polar_bias);
+      else
+        problem.AddResidualBlock(cost, nullptr, x.data());
     }
     // Flow: only when the previous estimate is for the frame the tracks start in.
     if (opt.use_flow && !start && frame.prev_timestamp_ns == prev.timestamp_ns) {
@@ -370,7 +386,14 @@ struct JointEstimator::Impl {
     if (!opt.covariance_with_ceres) {  // (else straight to ceres::Covariance below)
       // J^T J block by block, each cost function evaluated once at the solution (cheaper than
       // Problem::Evaluate, which builds an evaluator for one call).
-      const int m = start ? n : 2 * n;
+      // Parameters in H: x, then x_prev (after the first frame), then the polar bias (when
+      // the frame has one).
+      const bool has_bias = !link_has_tags.empty();
+      const int m = (start ? n : 2 * n) + (has_bias ? 1 : 0);
+      auto offset_of = [&](const double* block) {
+        return block == x.data() ? 0 : block == &polar_bias ? m - 1 : n;
+      };
+      auto size_of = [&](const double* block) { return block == &polar_bias ? 1 : n; };
       Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m, m);
       std::vector<ceres::ResidualBlockId> ids;
       problem.GetResidualBlocks(&ids);
@@ -383,11 +406,12 @@ struct JointEstimator::Impl {
         const int nr = f->num_residuals();
         res.resize(std::size_t(nr));
         double* J[2] = {nullptr, nullptr};
-        int offset[2] = {0, 0};
+        int offset[2] = {0, 0}, size[2] = {0, 0};
         for (std::size_t b = 0; b < blocks.size(); ++b) {
-          jac[b].resize(std::size_t(nr * n));
+          size[b] = size_of(blocks[b]);
+          jac[b].resize(std::size_t(nr * size[b]));
           J[b] = jac[b].data();
-          offset[b] = blocks[b] == x.data() ? 0 : n;
+          offset[b] = offset_of(blocks[b]);
         }
         if (!f->Evaluate(blocks.data(), res.data(), J)) {
           evaluated = false;
@@ -396,14 +420,15 @@ struct JointEstimator::Impl {
         for (std::size_t b = 0; b < blocks.size(); ++b) {
           const Eigen::Map<
               const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
-              Jb(J[b], nr, n);
+              Jb(J[b], nr, size[b]);
           for (std::size_t c = b; c < blocks.size(); ++c) {
             const Eigen::Map<
                 const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
-                Jc(J[c], nr, n);
+                Jc(J[c], nr, size[c]);
             const Eigen::MatrixXd JtJ = Jb.transpose() * Jc;
-            H.block(offset[b], offset[c], n, n) += JtJ;
-            if (offset[c] != offset[b]) H.block(offset[c], offset[b], n, n) += JtJ.transpose();
+            H.block(offset[b], offset[c], size[b], size[c]) += JtJ;
+            if (offset[c] != offset[b])
+              H.block(offset[c], offset[b], size[c], size[b]) += JtJ.transpose();
           }
         }
       }
@@ -457,7 +482,7 @@ struct JointEstimator::Impl {
       // Observed: its value, or its motion since the previous frame (flow on a wheel whose
       // absolute angle is not known yet), is constrained beyond the prior.
       bool motion = false;
-      if (!start && full.rows() == 2 * n) {
+      if (!start && full.rows() >= 2 * n) {
         const double var_motion = full(s, s) + full(n + s, n + s) - 2 * full(s, n + s);
         motion =
             var_motion < (1 - opt.observed_min_reduction) * process_sigma[s] * process_sigma[s];

@@ -507,9 +507,8 @@ struct Measurer::Impl {
         }
         // The corners share edges: their covariance from the edges' lines, in view pixels.
         Eigen::Matrix<double, 8, 8> C;
-        const bool lines =
-            (ends_corr != 0 || common_sigma != 0 || opt.tag_shift_sigma_px != 0) &&
-            TagCornerCovariance(q, sigma, ends_corr, common_sigma, opt.tag_shift_sigma_px, &C);
+        const bool lines = (ends_corr != 0 || common_sigma != 0) &&
+                           TagCornerCovariance(q, sigma, ends_corr, common_sigma, &C);
         for (int k = 0; k < 4; ++k) {
           const std::size_t i = std::size_t(k), i1 = std::size_t((k + 1) % 4),
                             i2 = std::size_t((k + 2) % 4);
@@ -1682,8 +1681,7 @@ void Measurer::Reset() {
 }
 
 bool TagCornerCovariance(const std::array<Vec2d, 4>& q, double sigma_px, double ends_corr,
-                         double common_sigma_px, double shift_sigma_px,
-                         Eigen::Matrix<double, 8, 8>* cov_px) {
+                         double common_sigma_px, Eigen::Matrix<double, 8, 8>* cov_px) {
   std::array<Vec2d, 4> normal;  // all outward or all inward, as the corners run
   for (std::size_t j = 0; j < 4; ++j) {
     const Vec2d d = q[(j + 1) % 4] - q[j];
@@ -1712,9 +1710,6 @@ bool TagCornerCovariance(const std::array<Vec2d, 4>& q, double sigma_px, double 
     E(2 * j, 2 * j + 1) = E(2 * j + 1, 2 * j) = ends_corr * sigma_px * sigma_px;
   }
   *cov_px = A * E * A.transpose() + common_sigma_px * common_sigma_px * u * u.transpose();
-  for (int a = 0; a < 4; ++a)
-    for (int b = 0; b < 4; ++b)
-      cov_px->block<2, 2>(2 * a, 2 * b) += shift_sigma_px * shift_sigma_px * Mat2d::Identity();
   return true;
 }
 

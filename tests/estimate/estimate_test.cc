@@ -156,8 +156,35 @@ TEST(Costs, CorrelatedTagCornersGradients) {
       LinkBearingsCost cost(std::make_shared<KinematicsCache>(Rover()), Rover().cam_from_mount, l,
                             pts, groups);
       ExpectGradientsOk(cost, {x.data()});
+      // With the frame's polar bias as a second parameter block, on the tag corners (as the
+      // estimator does; a colour marker's derivative would be exactly 0 in one row, where the
+      // checker's relative error is meaningless).
+      for (std::size_t i = 0; i < pts.size(); ++i)
+        if (ms[i]->type == MeasurementType::kTagCorner)
+          pts[i].polar_bias_tangent = PolarBiasDirection(pts[i].basis, ms[i]->obs.bearing);
+      LinkBearingsCost biased(std::make_shared<KinematicsCache>(Rover()), Rover().cam_from_mount, l,
+                              pts, groups, true);
+      double beta = 3e-4;
+      ExpectGradientsOk(biased, {x.data(), &beta});
     }
   }
+}
+
+// A bearing turned a small angle away from the optical axis moves along PolarBiasDirection.
+TEST(Costs, PolarBiasDirectionIsTheMoveAwayFromTheAxis) {
+  for (const Vec3d& v : {Vec3d(0.3, -0.2, 0.9), Vec3d(-0.5, 0.6, 0.1), Vec3d(0.2, 0.7, -0.4)}) {
+    const Vec3d b = v.normalized();
+    const Mat32d B = camera::TangentBasis(b);
+    const double theta = std::acos(b.z()), phi = std::atan2(b.y(), b.x()), beta = 1e-6;
+    const Vec3d moved(std::sin(theta + beta) * std::cos(phi),
+                      std::sin(theta + beta) * std::sin(phi), std::cos(theta + beta));
+    const Vec2d d = PolarBiasDirection(B, b);
+    EXPECT_NEAR(d.norm(), 1.0, 1e-12);
+    const Vec2d e = camera::TangentError(B, moved);
+    EXPECT_NEAR((e - beta * d).norm(), 0.0, 1e-11) << v.transpose();
+  }
+  EXPECT_EQ(PolarBiasDirection(camera::TangentBasis(Vec3d::UnitZ()), Vec3d::UnitZ()),
+            Vec2d::Zero());
 }
 
 // Whitened as one block, a tag's residuals are its eight tangent errors weighed by the inverse
@@ -533,6 +560,53 @@ TEST(JointEstimator, CorrelatedTagCornersLandInsideTheReportedCovariance) {
     } else {
       EXPECT_LT(nees_axle, 0.75) << "axle NEES per dof of the independent reading";
     }
+  }
+}
+
+// Every tag corner of a frame seen a common angle further from the optical axis (as rendered
+// tags are, by 0.005 px): solved for as the frame's polar bias, the axle heights it moves land
+// inside their covariance; without it they do not.
+TEST(JointEstimator, AFramesPolarBiasIsMarginalisedIntoTheHeights) {
+  const int seeds = 8, frames = 12;
+  const double sigma_bias = 1e-3;  // [rad], ~0.3 px: as large as the corners' own noise
+  const std::vector<int> heights = {Rover().StateIndex("front_axle_height"),
+                                    Rover().StateIndex("rear_axle_height")};
+  for (const int s : heights) ASSERT_GE(s, 0);
+  for (const double assumed : {sigma_bias, 0.0}) {
+    SCOPED_TRACE("polar bias sigma " + std::to_string(assumed));
+    JointOptions jo;
+    jo.tag_polar_bias_sigma = assumed;
+    double nees = 0;
+    int samples = 0;
+    for (int seed = 0; seed < seeds; ++seed) {
+      JointEstimator est(Rover(), jo);
+      std::mt19937_64 rng(500 + std::uint64_t(seed));
+      std::normal_distribution<double> g(0, 1);
+      std::vector<double> prev;
+      for (int k = 0; k < frames; ++k) {
+        ProjectOptions po;
+        po.sigma_px = 0.3;
+        po.tag_edge_ends_corr = -0.55;
+        po.tag_polar_bias = sigma_bias * g(rng);
+        const std::vector<double> x = StateAt(0.1 * k);
+        const auto f = Project(Rover(), Cam(), x, k > 0 ? &prev : nullptr, k * kPeriod,
+                               (k - 1) * kPeriod, po, rng);
+        prev = x;
+        const StateEstimate e = est.Estimate(f);
+        ASSERT_TRUE(e.status.estimated);
+        for (const int s : heights) {
+          const double err = e.state[s] - x[std::size_t(s)];
+          nees += err * err / e.covariance(s, s) / 2;
+        }
+        ++samples;
+      }
+    }
+    nees /= samples;
+    std::printf("polar bias sigma %.0e assumed: axle heights NEES/dof %.2f\n", assumed, nees);
+    if (assumed > 0)
+      EXPECT_NEAR(nees, 1.0, 3 * std::sqrt(2.0 / (2 * seeds)));
+    else
+      EXPECT_GT(nees, 2.0);
   }
 }
 

@@ -55,6 +55,9 @@ struct ProjectOptions {
   // of its edges' lines (measure::TagCornerCovariance), with their cross-covariances reported.
   double tag_edge_ends_corr = 0;
   double tag_edge_common_sigma_px = 0;  // with it, an offset common to a tag's four edges
+  // With the correlated noise: every tag corner seen this far [rad] further from the optical
+  // axis than it is (the joint estimator's polar bias).
+  double tag_polar_bias = 0;
   double correction_sigma_px = 0.5;
   double flow_sigma_px = 0.2;
   int tracks_per_wheel = 40;
@@ -92,7 +95,7 @@ inline measure::FrameMeasurements Project(const optikin::kinematics::RoverModel&
       for (std::size_t k = 0; k < 4; ++k) q[k] = model[std::size_t(idx[k])].pixel;
       Eigen::Matrix<double, 8, 8> C;
       if (!measure::TagCornerCovariance(q, o.sigma_px, o.tag_edge_ends_corr,
-                                        o.tag_edge_common_sigma_px, 0, &C))
+                                        o.tag_edge_common_sigma_px, &C))
         continue;
       Eigen::Matrix<double, 8, 1> z;
       for (int r = 0; r < 8; ++r) z[r] = g(rng);
@@ -103,7 +106,16 @@ inline measure::FrameMeasurements Project(const optikin::kinematics::RoverModel&
       for (std::size_t k = 0; k < 4 && ok; ++k) {
         out[k] = model[std::size_t(idx[k])];
         out[k].pixel = q[k] + d.segment<2>(2 * int(k));
-        ok = optikin::camera::PixelToBearing(cam, out[k].pixel,
+        if (o.tag_polar_bias != 0) {
+          Vec3d b;
+          ok = cam.Unproject(out[k].pixel, &b);
+          const Vec3d away = b.normalized() * b.normalized().z() - Vec3d::UnitZ();
+          ok = ok && away.norm() > 1e-9 &&
+               cam.Project((b.normalized() + o.tag_polar_bias * away.normalized()).normalized(),
+                           &out[k].pixel);
+        }
+        ok = ok &&
+             optikin::camera::PixelToBearing(cam, out[k].pixel,
                                              C.block<2, 2>(2 * int(k), 2 * int(k)), &out[k].obs) &&
              optikin::camera::TangentFromPixelJacobian(cam, out[k].obs.bearing,
                                                        out[k].obs.tangent_basis, &M[k]);

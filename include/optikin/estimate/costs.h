@@ -67,7 +67,15 @@ void RobustifyInPlace(double scale, double* r, double* J, int cols);
 // A point on a link seen as a bearing.
 struct PointObservation : SphereObservation {
   Vec3d p_in_link = Vec3d::Zero();
+  // With a frame's polar bias (LinkBearingsCost): the change of the unwhitened tangent error
+  // per radian of bias, PolarBiasDirection(bearing). Zero: the point has no such bias.
+  Vec2d polar_bias_tangent = Vec2d::Zero();
 };
+
+// A bearing seen `beta` radians further from the camera's optical axis (+z) than it is moves
+// by beta along this direction of its tangent basis: B^T of the unit tangent away from the
+// axis. Zero on the axis itself.
+Vec2d PolarBiasDirection(const Mat32d& basis, const Vec3d& bearing);
 
 // Points of one cost whose tangent errors are correlated (a tag's corners share fitted edges),
 // whitened together: their residual rows [2 first, 2 (first + count)), computed with each
@@ -95,12 +103,15 @@ std::vector<CorrelatedPoints> GroupTagCorners(
     std::vector<const measure::Measurement*>* measurements, std::vector<Point>* points);
 
 // All the points seen on one link (tag corners, colour markers, correction markers).
-// Parameter blocks: {state (N)}. Residuals: 2 per point.
+// Parameter blocks: {state (N)}, and with `polar_bias` {state (N), beta (1)}: every point is
+// then taken to be seen beta radians further from the optical axis than it is, its tangent
+// error e + beta polar_bias_tangent (docs/estimation.md, "The frame's polar bias").
+// Residuals: 2 per point.
 class LinkBearingsCost : public ceres::CostFunction {
  public:
   LinkBearingsCost(std::shared_ptr<KinematicsCache> kin, const kinematics::Rigid3d& cam_from_mount,
                    int link, std::vector<PointObservation> points,
-                   std::vector<CorrelatedPoints> groups = {});
+                   std::vector<CorrelatedPoints> groups = {}, bool polar_bias = false);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
@@ -110,6 +121,7 @@ class LinkBearingsCost : public ceres::CostFunction {
   int link_;
   std::vector<PointObservation> points_;
   std::vector<CorrelatedPoints> groups_;
+  bool polar_bias_;
 };
 
 // One frame of a calibration (docs/calibration.md): every point seen on the rover's links in the

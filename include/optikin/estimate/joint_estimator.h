@@ -46,6 +46,12 @@ struct JointOptions {
   double correction_robust_scale = 3.0;
   double flow_robust_scale = 3.0;
   bool use_tags = true, use_colour = true, use_correction = true, use_flow = true;
+  // The frame's polar bias: the standard deviation [rad] of an angle by which every tag corner
+  // of a frame may be seen further from the optical axis than it is, solved for in each frame
+  // as a nuisance parameter with this prior and marginalised out of the state's covariance
+  // (docs/estimation.md). Rendered tags are seen 0.005 px (1.7e-5 rad) further out; 1e-5
+  // covers that in the heights, 2e-5 overstates them (measured on dataset3). 0: none.
+  double tag_polar_bias_sigma = 1e-5;
   // Flow tracks used per wheel and frame, spread over those measured (0: all). Each track
   // costs solve time; beyond ~20 the wheel angle gains little (their errors share the tread's
   // departure from the cylinder model).

@@ -45,9 +45,8 @@ struct MeasureOptions {
   // - the sd of an offset common to the four edges [view px] (the tag seen larger or smaller);
   double tag_edge_common_sigma_px = 0.002;
   double tag_edge_common_sigma_detector_px = 0.015;
-  // - the sd of a shift of the whole tag [view px]: rendered tags are seen ~0.005 px further
-  //   from the image centre than they are, in every frame.
-  double tag_shift_sigma_px = 0.006;
+  // (Rendered tags are also seen ~0.005 px further from the image centre than they are, in
+  // every frame: common to all tags, that is the joint estimator's polar bias, not a term here.)
   double tag_sigma_full_frame_px = 0.4;  // corner sigma from full-frame (raw fisheye) detection
   // Colour markers.
   double colour_gate_px = 14;       // search window beyond the predicted marker outline
@@ -101,16 +100,14 @@ class Measurer {
 // intersections of its edges' fitted lines, edge j running from corner j to corner j + 1:
 // - each end of an edge is off across it by `sigma_px`, the two ends of one edge with
 //   correlation `ends_corr` (an angle error moves them oppositely), edges independent;
-// - all four edges are off outwards together by a common offset of sd `common_sigma_px`
-//   (what blur and the edge finder leave in the tag's apparent size);
-// - and the whole tag is shifted by a 2-d offset of sd `shift_sigma_px` per axis.
+// - and all four edges are off outwards together by a common offset of sd `common_sigma_px`
+//   (what blur and the edge finder leave in the tag's apparent size).
 // Gives the 8 x 8 covariance [px^2] of (corner 0 x, y, corner 1 x, y, ...); for a square and
 // no common term, each corner's block is (sigma_px^2 I) and corners across the tag are
 // independent (docs/measurements.md, "Corners that share an edge"). False when two adjacent
 // edges are within ~6 degrees of parallel.
 bool TagCornerCovariance(const std::array<Vec2d, 4>& corners_px, double sigma_px, double ends_corr,
-                         double common_sigma_px, double shift_sigma_px,
-                         Eigen::Matrix<double, 8, 8>* cov_px);
+                         double common_sigma_px, Eigen::Matrix<double, 8, 8>* cov_px);
 
 // Where the tag corners and marker centres of `rover` project for a state: the model points
 // that `Measure` reports, in the same schema, with a zero covariance. Points facing away from
