@@ -66,6 +66,10 @@ void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, Measu
   double radial = 0;
   Vec2d mean_err = Vec2d::Zero();  // the corners' mean error in the fisheye image [px]
   double from_centre = 0;          // along the direction from the image centre [px]
+  // Correction markers: their error along the way the marker moves as its wheel turns [px],
+  // signed (> 0: the wheel read further turned than it is), and the angle it amounts to.
+  double along = 0, along_rad = 0;
+  std::size_t nalong = 0;
   MeasureTimes sum;
   for (auto _ : state) {
     const std::size_t i = k++ % f.images.size();
@@ -83,6 +87,24 @@ void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, Measu
     std::map<std::string, Measurement> truth;
     for (const auto& m : ProjectModelPoints(f.setup.rover, f.setup.camera, f.states[i].data()))
       truth[m.id] = m;
+    if (type == MeasurementType::kCorrectionMarker) {
+      for (const auto& m : fm.measurements) {
+        if (m.type != type || !truth.count(m.id)) continue;
+        const int s =
+            f.setup.rover.joint_state_index[std::size_t(f.setup.rover.JointIndex(m.link_name))];
+        std::vector<double> turned = f.states[i];
+        turned[std::size_t(s)] += 1e-4;
+        for (const auto& t : ProjectModelPoints(f.setup.rover, f.setup.camera, turned.data())) {
+          if (t.id != m.id) continue;
+          const Vec2d dir = (t.pixel - truth.at(m.id).pixel) / 1e-4;  // px per rad
+          Vec2d uv;
+          f.setup.camera.Project(m.obs.bearing, &uv);
+          along += dir.normalized().dot(uv - truth.at(m.id).pixel);
+          along_rad += dir.dot(uv - truth.at(m.id).pixel) / dir.squaredNorm();
+          ++nalong;
+        }
+      }
+    }
     std::map<std::string, std::vector<Vec2d>> tag_errors;  // corner errors by tag id
     std::map<std::string, std::vector<Vec2d>> tag_truth;   // their true pixels
     std::map<std::string, std::vector<std::pair<const Measurement*, Vec2d>>> tag_tangent;
@@ -153,6 +175,10 @@ void Run(benchmark::State& state, const MeasureOptions& o, bool predicted, Measu
                                  {"correction_ms", sum.correction_ms},
                                  {"flow_ms", sum.flow_ms}})
     if (ms > 0) state.counters[name] = ms / n;
+  if (nalong > 0) {
+    state.counters["along_px"] = along / double(nalong);
+    state.counters["along_mrad"] = 1e3 * along_rad / double(nalong);
+  }
   if (nerr > 0) {
     state.counters["rms_px"] = std::sqrt(err2 / double(nerr));
     state.counters["nees_per_dof"] = nees / double(nerr);
