@@ -67,6 +67,31 @@ void WhitenGroup(const CorrelatedPoints& g, double* residuals, double* J, int co
   if (J) WhitenRows(g, J, cols);
 }
 
+// After the point-wise whitening: the groups' joint whitening, then each point's robust loss,
+// on the residual and on the rows of every Jacobian block that is asked for (`blocks` of them,
+// row-major, `cols[b]` columns; null blocks skipped).
+template <typename Point>
+void WhitenAndRobustify(const std::vector<Point>& points,
+                        const std::vector<CorrelatedPoints>& groups, double* residuals,
+                        double* const* J, const int* cols, int blocks) {
+  for (const CorrelatedPoints& g : groups) {
+    WhitenGroup(g, residuals, nullptr, 0);
+    for (int b = 0; b < blocks; ++b)
+      if (J[b]) WhitenRows(g, J[b], cols[b]);
+  }
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const double c = points[i].robust_scale;
+    if (!(c > 0)) continue;
+    double* r = residuals + 2 * i;
+    double g, dg;
+    CauchyFactors(c, r, &g, &dg);
+    for (int b = 0; b < blocks; ++b)
+      if (J[b]) RobustRows(g, dg, r, J[b] + 2 * i * std::size_t(cols[b]), cols[b]);
+    r[0] *= g;
+    r[1] *= g;
+  }
+}
+
 }  // namespace
 
 void RobustifyInPlace(double c, double* r, double* J, int cols) {
@@ -249,21 +274,9 @@ bool LinkBearingsCost::Evaluate(double const* const* parameters, double* residua
     Jr.noalias() = (dr_dp * cam_from_mount_.R) * Jc;
     ScatterRows(Jr.data(), k, 0, cols, n, J + 2 * i * std::size_t(n));
   }
-  for (const CorrelatedPoints& g : groups_) {
-    WhitenGroup(g, residuals, J, n);
-    if (Jb) WhitenRows(g, Jb, 1);
-  }
-  for (std::size_t i = 0; i < points_.size(); ++i) {
-    const double c = points_[i].robust_scale;
-    if (!(c > 0)) continue;
-    double* r = residuals + 2 * i;
-    double g, dg;
-    CauchyFactors(c, r, &g, &dg);
-    if (J) RobustRows(g, dg, r, J + 2 * i * std::size_t(n), n);
-    if (Jb) RobustRows(g, dg, r, Jb + 2 * i, 1);
-    r[0] *= g;
-    r[1] *= g;
-  }
+  double* const blocks[2] = {J, Jb};
+  const int block_cols[2] = {n, 1};
+  WhitenAndRobustify(points_, groups_, residuals, blocks, block_cols, 2);
   return true;
 }
 
@@ -335,24 +348,10 @@ bool FrameCalibrationCost::Evaluate(double const* const* parameters, double* res
     }
   }
   // The groups' joint whitening, then the robust losses, on every block's rows.
+  double* const blocks[4] = {want_J ? jacobians[0] : nullptr, want_J ? jacobians[1] : nullptr,
+                             want_J ? jacobians[2] : nullptr, want_J ? jacobians[3] : nullptr};
   const int block_cols[4] = {n, n, 3, 3};
-  for (const CorrelatedPoints& g : groups_) {
-    WhitenGroup(g, residuals, nullptr, 0);
-    for (int b = 0; b < 4 && want_J; ++b)
-      if (jacobians[b]) WhitenRows(g, jacobians[b], block_cols[b]);
-  }
-  for (std::size_t i = 0; i < points_.size(); ++i) {
-    const double c = points_[i].robust_scale;
-    if (!(c > 0)) continue;
-    double* r = residuals + 2 * i;
-    double g, dg;
-    CauchyFactors(c, r, &g, &dg);
-    for (int b = 0; b < 4 && want_J; ++b)
-      if (jacobians[b])
-        RobustRows(g, dg, r, jacobians[b] + 2 * i * std::size_t(block_cols[b]), block_cols[b]);
-    r[0] *= g;
-    r[1] *= g;
-  }
+  WhitenAndRobustify(points_, groups_, residuals, blocks, block_cols, 4);
   return true;
 }
 
