@@ -472,6 +472,14 @@ TEST(SequentialEstimator, RefusesARoverItCannotPlace) {
       UnsupportedError);
 }
 
+// The error of frame k's estimate against the drive's truth.
+Eigen::VectorXd DriveError(const StateEstimate& e, int k) {
+  const std::vector<double> x = StateAt(0.1 * k);
+  Eigen::VectorXd err(e.state.size());
+  for (int s = 0; s < int(err.size()); ++s) err[s] = e.state[s] - x[std::size_t(s)];
+  return err;
+}
+
 // Normalised estimation error squared of every joint over seeds and frames: its mean must lie
 // within the chi-square bounds for the number of samples.
 TEST(JointEstimator, NoisyMeasurementsLandInsideTheReportedCovariance) {
@@ -489,9 +497,7 @@ TEST(JointEstimator, NoisyMeasurementsLandInsideTheReportedCovariance) {
     for (int k = 0; k < frames; ++k) {
       const StateEstimate& e = estimates[std::size_t(k)];
       ASSERT_TRUE(e.status.estimated);
-      const std::vector<double> x = StateAt(0.1 * k);
-      Eigen::VectorXd err(n);
-      for (int s = 0; s < n; ++s) err[s] = e.state[s] - x[std::size_t(s)];
+      const Eigen::VectorXd err = DriveError(e, k);
       nees_sum += err.dot(e.covariance.ldlt().solve(err));
       ++samples;
       for (int s = 0; s < n; ++s)
@@ -541,9 +547,7 @@ TEST(JointEstimator, CorrelatedTagCornersLandInsideTheReportedCovariance) {
       for (int k = 0; k < frames; ++k) {
         const StateEstimate& e = estimates[std::size_t(k)];
         ASSERT_TRUE(e.status.estimated);
-        const std::vector<double> x = StateAt(0.1 * k);
-        Eigen::VectorXd err(n);
-        for (int s = 0; s < n; ++s) err[s] = e.state[s] - x[std::size_t(s)];
+        const Eigen::VectorXd err = DriveError(e, k);
         nees += err.dot(e.covariance.ldlt().solve(err)) / n;
         for (const int s : axle) nees_axle += err[s] * err[s] / e.covariance(s, s) / 4;
         ++samples;
