@@ -913,6 +913,8 @@ struct Measurer::Impl {
   // drifted off a wheel it barely saw) and the seed comes from a search.
   mutable std::vector<int> last_tracks;
   static constexpr int kFewTracks = 8;
+  // A correction marker's centre from its edges: its noise per axis [cells].
+  static constexpr double kMarkerEdgeSigmaCells = 0.05;
   // Rows [cells] between the predicted motion and standing still beyond which a track nearer to
   // standing still is refused (Flow).
   static constexpr double kStaticSeparation = 2.0;
@@ -1179,6 +1181,69 @@ struct Measurer::Impl {
     return out;
   }
 
+  // Where a step in `p` from the darker outside to the brighter inside crosses halfway between
+  // the two levels beside it: `edge` is the first index the threshold took as inside, `dir` the
+  // way inward (+1 or -1). The levels are read 3-4 cells out and 3-4 cells in (past the blur),
+  // the crossing is searched within 2 cells of `edge` (the threshold is a fifth of the way up).
+  static bool HalfCrossing(const std::vector<double>& p, int edge, int dir, double* at) {
+    const auto in = [&](int k) { return k >= 0 && k < int(p.size()) && p[std::size_t(k)] >= 0; };
+    for (int k = 2; k <= 4; ++k)
+      if (!in(edge - dir * k) || !in(edge + dir * k)) return false;
+    const double outside = 0.5 * (p[std::size_t(edge - 3 * dir)] + p[std::size_t(edge - 4 * dir)]);
+    const double inside = 0.5 * (p[std::size_t(edge + 3 * dir)] + p[std::size_t(edge + 4 * dir)]);
+    if (!(inside > 1.5 * outside)) return false;  // no clear step
+    const double half = 0.5 * (inside + outside);
+    // From the outside in: the first pair of cells that brackets the half level.
+    for (int k = edge - 2 * dir; k != edge + 2 * dir; k += dir) {
+      const double a = p[std::size_t(k)], b = p[std::size_t(k + dir)];
+      if (a < half && b >= half) {
+        *at = k + dir * (half - a) / (b - a);
+        return true;
+      }
+    }
+    return false;
+  }
+
+  // A correction marker's centre on the tread grid [cells] from its edges: the mean profile
+  // along the rows over the middle 60% of the marker's columns gives the leading and trailing
+  // edges, the profile along the columns over the middle 60% of its rows the two sides.
+  // `comp` is the thresholded component. False (and `row`, `col` untouched) when a profile
+  // leaves the grid or the seen cells, or an edge is not found.
+  static bool MarkerCentre(const Unrolled& u, const cv::Rect& comp, double* row, double* col) {
+    constexpr int kPad = 5;
+    const auto profile = [&](bool along_rows, std::vector<double>* out) {
+      const int n = along_rows ? comp.height : comp.width;
+      const int m0 = along_rows ? comp.x : comp.y, m = along_rows ? comp.width : comp.height;
+      const int a0 = m0 + int(std::ceil(0.2 * m)), a1 = m0 + m - 1 - int(std::ceil(0.2 * m));
+      if (a1 < a0) return false;
+      const int start = (along_rows ? comp.y : comp.x) - kPad;
+      out->assign(std::size_t(n + 2 * kPad), -1.0);
+      for (int k = 0; k < n + 2 * kPad; ++k) {
+        const int i = start + k;
+        double sum = 0;
+        bool ok = i >= 0 && i < (along_rows ? u.lin.rows : u.lin.cols);
+        for (int a = a0; ok && a <= a1; ++a) {
+          const int r = along_rows ? i : a, c = along_rows ? a : i;
+          ok = u.seen.at<std::uint8_t>(r, c) != 0;
+          sum += u.lin.at<float>(r, c);
+        }
+        if (ok) (*out)[std::size_t(k)] = sum / (a1 - a0 + 1);
+      }
+      return true;
+    };
+    std::vector<double> p;
+    double top = 0, bottom = 0, left = 0, right = 0;
+    if (!profile(true, &p) || !HalfCrossing(p, kPad, +1, &top) ||
+        !HalfCrossing(p, kPad + comp.height - 1, -1, &bottom))
+      return false;
+    if (!profile(false, &p) || !HalfCrossing(p, kPad, +1, &left) ||
+        !HalfCrossing(p, kPad + comp.width - 1, -1, &right))
+      return false;
+    *row = comp.y - kPad + 0.5 * (top + bottom);
+    *col = comp.x - kPad + 0.5 * (left + right);
+    return true;
+  }
+
   void CorrectionMarkers(const std::vector<Unrolled>& treads, const std::vector<Rigid3d>& poses,
                          FrameMeasurements* fm) const {
     for (std::size_t wi = 0; wi < wheels.size(); ++wi) {
@@ -1226,7 +1291,15 @@ struct Measurer::Impl {
         if (best < 0 || area > stats.at<int>(best, cv::CC_STAT_AREA)) best = k;
       }
       if (best < 0) continue;
-      const double row = roi.y + cents.at<double>(best, 1), col = roi.x + cents.at<double>(best, 0);
+      // The centre from the marker's four edges, each where the profile across it crosses
+      // halfway between the tread and the marker beside it; the thresholded component's centroid
+      // when an edge is not found (a neighbour too close, the grid's end).
+      const cv::Rect comp(roi.x + stats.at<int>(best, cv::CC_STAT_LEFT),
+                          roi.y + stats.at<int>(best, cv::CC_STAT_TOP),
+                          stats.at<int>(best, cv::CC_STAT_WIDTH),
+                          stats.at<int>(best, cv::CC_STAT_HEIGHT));
+      double row = roi.y + cents.at<double>(best, 1), col = roi.x + cents.at<double>(best, 0);
+      const bool from_edges = MarkerCentre(u, comp, &row, &col);
       const double phi = Phi(u, row, wi), x = X(u, col, wi);
       if (Facing(T, w, phi, x) < kCorrectionMarkerMinCos) continue;
       Measurement m;
@@ -1238,7 +1311,8 @@ struct Measurer::Impl {
       if (!cam.Project(Vec3d(T * TreadPoint(w, phi, x)), &m.pixel)) continue;
       // Centroid noise in cells (about pixels), and the same as an angle.
       const double area = stats.at<int>(best, cv::CC_STAT_AREA);
-      const double sigma_cells = std::max(0.2, 1.2 / std::sqrt(area));
+      const double sigma_cells =
+          from_edges ? kMarkerEdgeSigmaCells : std::max(0.2, 1.2 / std::sqrt(area));
       if (!FromPixel(cam, m.pixel, sigma_cells, &m.obs)) continue;
       // The marker (material angle a) is seen at phi = a + sign * theta.
       double theta = std::remainder(PhiSign(w) * (phi - cm.angle), 2 * kPi);

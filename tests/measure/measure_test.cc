@@ -443,6 +443,51 @@ TEST(Measure, CorrectionMarkerReportedExactlyWhenVisible) {
   std::printf("correction markers: %d agreeing decisions, %d visible\n", agree, seen);
 }
 
+// Over a revolution of the wheels, the correction markers' bearings are where the model puts
+// them: no lag along the way the wheel turns (a thresholded centroid leans towards the brighter
+// tread beside the marker, 0.1-0.3 px on dataset3, fixed per marker), and the errors fit their
+// reported covariance.
+TEST(Measure, CorrectionMarkersAreCentredOnTheirEdges) {
+  const sim::Renderer r(Rig().rover, Rig().camera, sim::RenderOptions());
+  Measurer meas(Rig().rover, Rig().camera);
+  double along = 0, along2 = 0, across2 = 0, nees = 0;
+  int n = 0;
+  for (int step = 0; step < 48; ++step) {
+    std::vector<double> q = {0.03, 0.01, -0.02, 0, 0.08, -0.06, 0, 0, 0, 0};
+    for (int w = 0; w < 4; ++w) q[std::size_t(6 + w)] = 2 * kPi * step / 48 + 0.4 * w;
+    std::vector<double> q_on = q;  // the wheels turned on a little: the way a marker moves
+    for (int w = 6; w < 10; ++w) q_on[std::size_t(w)] += 1e-3;
+    meas.Reset();
+    const FrameMeasurements f =
+        meas.Measure(r.Render(q.data(), {}, {}, std::uint64_t(step)), 0, q.data());
+    const auto truth = Truth(q.data()), truth_on = Truth(q_on.data());
+    for (const Measurement* m : OfType(f, MeasurementType::kCorrectionMarker)) {
+      ASSERT_TRUE(truth.count(m->id) && truth_on.count(m->id)) << m->id;
+      Vec2d uv;
+      ASSERT_TRUE(Rig().camera.Project(m->obs.bearing, &uv));
+      const Vec2d e = uv - truth.at(m->id).pixel;
+      const Vec2d way = (truth_on.at(m->id).pixel - truth.at(m->id).pixel).normalized();
+      along += e.dot(way);
+      along2 += e.dot(way) * e.dot(way);
+      across2 += std::pow(way[0] * e[1] - way[1] * e[0], 2);
+      const Vec2d d = camera::TangentError(m->obs.tangent_basis, truth.at(m->id).obs.bearing);
+      nees += d.dot(m->obs.cov_tangent.inverse() * d) / 2;
+      ++n;
+    }
+  }
+  ASSERT_GE(n, 40) << "the sweep should show the markers in many frames";
+  const double mean = along / n;
+  std::printf(
+      "correction markers: %d, along the turn mean %.3f px, RMS %.3f px, across RMS %.3f px, "
+      "NEES/dof %.2f\n",
+      n, mean, std::sqrt(along2 / n), std::sqrt(across2 / n), nees / n);
+  EXPECT_LT(std::abs(mean), 0.04);
+  EXPECT_LT(std::sqrt(along2 / n), 0.1);
+  EXPECT_LT(std::sqrt(across2 / n), 0.1);
+  EXPECT_GT(nees / n, 0.25);
+  EXPECT_LT(nees / n, 2.5);
+}
+
 // Per wheel, the residual spin of each flow track between two frames of wheels spinning by
 // `spin` from `q0`, measured with a prediction whose wheel angles are off by `seed_error` in the
 // second frame: the change of the material angle (in the wheel frame) of the tread point under
