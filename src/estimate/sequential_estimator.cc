@@ -291,12 +291,34 @@ StateEstimate SequentialEstimator::Estimate(const measure::FrameMeasurements& fr
         out.covariance(s, s) = options_.initial_wheel_sigma * options_.initial_wheel_sigma;
       }
     }
-    // The poster's reset: a correction marker gives the wheel's angle outright.
+    // The poster's reset: a correction marker gives the wheel's angle outright, its bearing
+    // intersected with the wheel's cylinder at this frame's axle and steering (the measurement's
+    // own `wheel_angle` was read in the measurer's predicted pose: ~8 mrad off on dataset3).
+    // Its variance is the bearing's carried through that intersection.
+    const Rigid3d cam_from_joint = rover_.cam_from_mount * cur.mount_from_joint(w.joint);
     for (const auto& m : frame.measurements) {
       if (m.type != MeasurementType::kCorrectionMarker || m.link != w.link) continue;
-      const double measured = m.wheel_angle - joint.zero_offset;
+      const double psi_in_link = std::atan2(m.p_in_link[2], m.p_in_link[1]);
+      const auto angle = [&](const Vec3d& bearing, double* physical) {
+        Vec3d p_joint;
+        if (!RayCylinder(cam_from_joint, bearing, w.radius, &p_joint)) return false;
+        *physical = WrapPi(std::atan2(p_joint[2], p_joint[1]) - psi_in_link) / w.axis_sign;
+        return true;
+      };
+      double physical = 0;
+      if (!angle(m.obs.bearing, &physical)) continue;
+      Eigen::RowVector2d J;
+      bool ok = true;
+      constexpr double kStep = 1e-6;  // [rad] on the sphere
+      for (int i = 0; i < 2 && ok; ++i) {
+        double moved_angle = 0;
+        ok = angle((m.obs.bearing + kStep * m.obs.tangent_basis.col(i)).normalized(), &moved_angle);
+        J[i] = WrapPi(moved_angle - physical) / kStep;
+      }
+      if (!ok) continue;
+      const double measured = physical - joint.zero_offset;
       out.state[s] = measured + 2 * kPi * std::round((out.state[s] - measured) / (2 * kPi));
-      out.covariance(s, s) = std::max(m.wheel_angle_sigma * m.wheel_angle_sigma, 1e-12);
+      out.covariance(s, s) = std::max(double(J * m.obs.cov_tangent * J.transpose()), 1e-12);
       moved = true;
     }
     out.observed[std::size_t(s)] = moved;

@@ -372,6 +372,14 @@ std::vector<StateEstimate> RunDrive(
   return out;
 }
 
+// The error of frame k's estimate against the drive's truth.
+Eigen::VectorXd DriveError(const StateEstimate& e, int k) {
+  const std::vector<double> x = StateAt(0.1 * k);
+  Eigen::VectorXd err(e.state.size());
+  for (int s = 0; s < int(err.size()); ++s) err[s] = e.state[s] - x[std::size_t(s)];
+  return err;
+}
+
 // Exact bearings everywhere (the covariances stay those of 0.01 px).
 ProjectOptions Exact() {
   ProjectOptions po;
@@ -439,6 +447,7 @@ TEST(SequentialEstimator, WheelAngleFollowsTheFlowBetweenCorrectionMarkers) {
   SequentialEstimator est(Rover());
   ProjectOptions po;
   po.flow_sigma_px = 0;
+  po.correction_sigma_px = 0;
   const int wl = Rover().LinkIndex("wheel_fl"), s = Rover().StateIndex("wheel_fl");
   // Correction markers only in the first frame: afterwards the angle is the flow's integral.
   const auto estimates = RunDrive(est, 8, po, 2, [&](int k, measure::FrameMeasurements* f) {
@@ -456,6 +465,49 @@ TEST(SequentialEstimator, WheelAngleFollowsTheFlowBetweenCorrectionMarkers) {
   EXPECT_GT(estimates[7].covariance(s, s), estimates[2].covariance(s, s));
 }
 
+// The poster's drift reset reads the wheel angle from the marker's bearing on the wheel's
+// cylinder at this frame's axle and steering, not from the measurement's `wheel_angle` (which the
+// measurer reads in its predicted pose), and reports the variance the bearing's carries.
+TEST(SequentialEstimator, ACorrectionMarkerResetsTheWheelFromItsBearing) {
+  const auto wheel_states = [] {
+    std::vector<int> out;
+    for (const char* name : {"wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr"})
+      out.push_back(Rover().StateIndex(name));
+    return out;
+  }();
+  {
+    SequentialEstimator est(Rover());
+    const auto estimates = RunDrive(est, 1, Exact(), 1, [](int, measure::FrameMeasurements* f) {
+      for (auto& m : f->measurements)
+        if (m.type == MeasurementType::kCorrectionMarker) m.wheel_angle += 0.05;
+    });
+    const std::vector<double> x = StateAt(0);
+    for (const int s : wheel_states) {
+      EXPECT_TRUE(estimates[0].observed[std::size_t(s)]) << Rover().state_names[std::size_t(s)];
+      EXPECT_NEAR(estimates[0].state[s], x[std::size_t(s)], 1e-6)
+          << Rover().state_names[std::size_t(s)];
+    }
+  }
+  ProjectOptions po = Exact();
+  po.correction_sigma_px = 0.5;
+  double nees = 0;
+  int n = 0;
+  for (int seed = 0; seed < 300; ++seed) {
+    SequentialEstimator est(Rover());
+    const StateEstimate e = RunDrive(est, 1, po, 500 + std::uint64_t(seed))[0];
+    const Eigen::VectorXd err = DriveError(e, 0);
+    for (const int s : wheel_states) {
+      if (!e.observed[std::size_t(s)]) continue;
+      nees += err[s] * err[s] / e.covariance(s, s);
+      ++n;
+    }
+  }
+  ASSERT_GE(n, 600);
+  std::printf("sequential wheel resets: NEES/dof %.3f over %d\n", nees / n, n);
+  // Mean of n chi-square(1) values: 1 with a standard deviation of sqrt(2 / n) (< 0.06).
+  EXPECT_NEAR(nees / n, 1.0, 0.2) << n << " wheel resets";
+}
+
 TEST(SequentialEstimator, RefusesARoverItCannotPlace) {
   kinematics::RoverModel r = Rover();
   for (auto& l : r.links)
@@ -470,14 +522,6 @@ TEST(SequentialEstimator, RefusesARoverItCannotPlace) {
         }
       },
       UnsupportedError);
-}
-
-// The error of frame k's estimate against the drive's truth.
-Eigen::VectorXd DriveError(const StateEstimate& e, int k) {
-  const std::vector<double> x = StateAt(0.1 * k);
-  Eigen::VectorXd err(e.state.size());
-  for (int s = 0; s < int(err.size()); ++s) err[s] = e.state[s] - x[std::size_t(s)];
-  return err;
 }
 
 // Normalised estimation error squared of every joint over seeds and frames: its mean must lie
