@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <thread>
@@ -37,6 +38,10 @@ struct Frame {
   std::unique_ptr<GaussianPriorCost> prior;  // reference readings (null: none)
   std::vector<int> free;                     // the states the frame's points depend on
   Eigen::VectorXd x;                         // its state
+  // Tag corners with a fixed error: (point, corner) pairs, and for each the map from the
+  // corner's fixed tangent-plane basis to this frame's (B^T B_corner).
+  std::vector<std::pair<int, int>> corners;
+  std::vector<Mat2d> corner_maps;
 };
 
 std::string Join(const std::vector<std::string>& v, const std::string& sep = ", ") {
@@ -70,8 +75,9 @@ class Solver {
   void Solve();
   // The data's information on the free globals, the frames' states eliminated (Schur
   // complement), in the globals' own units; the squared residuals (bearings and readings) and
-  // their count come back in sum_sq and num_residuals.
-  Eigen::MatrixXd Information(double* sum_sq, int* num_residuals);
+  // their count come back in sum_sq and num_residuals. With `cross`: the information between
+  // the free globals and the tag corners' fixed errors (G x 2 per corner), the same way.
+  Eigen::MatrixXd Information(double* sum_sq, int* num_residuals, Eigen::MatrixXd* cross = nullptr);
   void Evaluate(bool nominal, double* rms, double* rms_angle, int* outliers);
   std::vector<int> FreeGlobals() const {
     std::vector<int> f;
@@ -111,6 +117,9 @@ class Solver {
   Eigen::VectorXd dz_;
   double w_[3] = {0, 0, 0}, tau_[3] = {0, 0, 0};
   int points_ = 0, reference_priors_ = 0;
+  // The tag corners seen (link and id), each with its tangent basis where first seen.
+  std::map<std::string, int> corner_index_;
+  std::vector<Mat32d> corner_basis_;
   ceres::Solver::Summary summary_;
   int iterations_ = 0;
   bool use_priors_ = true;
@@ -218,6 +227,17 @@ void Solver::Setup() {
     points_ += int(points.size());
     // A tag's corners share fitted edges: whitened together, as in the per-frame problem.
     std::vector<estimate::CorrelatedPoints> groups = estimate::GroupTagCorners(&sources, &points);
+    if (opt_.tag_corner_bias_sigma > 0)
+      for (std::size_t k = 0; k < sources.size(); ++k) {
+        if (sources[k]->type != MeasurementType::kTagCorner) continue;
+        const std::string key =
+            model_.links[std::size_t(sources[k]->link)].name + "/" + sources[k]->id;
+        const auto it = corner_index_.try_emplace(key, int(corner_basis_.size())).first;
+        if (it->second == int(corner_basis_.size())) corner_basis_.push_back(points[k].basis);
+        f.corners.push_back({int(k), it->second});
+        f.corner_maps.push_back(points[k].basis.transpose() *
+                                corner_basis_[std::size_t(it->second)]);
+      }
     f.cost = std::make_unique<FrameCalibrationCost>(model_, model_.cam_from_mount,
                                                     std::move(points), std::move(groups));
     frames_.push_back(std::move(f));
@@ -360,10 +380,11 @@ void Solver::Solve() {
   iterations_ += int(summary_.iterations.size()) - 1;
 }
 
-Eigen::MatrixXd Solver::Information(double* sum_sq, int* num_residuals) {
+Eigen::MatrixXd Solver::Information(double* sum_sq, int* num_residuals, Eigen::MatrixXd* cross) {
   const std::vector<int> free = FreeGlobals();
-  const int G = int(free.size());
+  const int G = int(free.size()), Q = 2 * int(corner_basis_.size());
   Eigen::MatrixXd S = Eigen::MatrixXd::Zero(G, G);
+  if (cross) cross->setZero(G, Q);
   *sum_sq = 0;
   *num_residuals = 0;
   using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
@@ -412,6 +433,15 @@ Eigen::MatrixXd Solver::Information(double* sum_sq, int* num_residuals) {
     const Eigen::MatrixXd V = es.eigenvectors();
     const Eigen::MatrixXd VtH = V.transpose() * Hfg;
     S += B.transpose() * B - VtH.transpose() * inv.asDiagonal() * VtH;
+    if (!cross || f.corners.empty()) continue;
+    // The residuals' derivative with respect to the corners' fixed errors, then the same
+    // elimination of the frame's states.
+    RowMat D = RowMat::Zero(m, Q);
+    for (std::size_t c = 0; c < f.corners.size(); ++c)
+      D.block<2, 2>(2 * f.corners[c].first, 2 * f.corners[c].second) = f.corner_maps[c];
+    if (!f.cost->WhitenTangentRows(params, D.data(), Q)) continue;
+    const Eigen::MatrixXd VtD = V.transpose() * (A.transpose() * D);
+    *cross += B.transpose() * D - VtH.transpose() * inv.asDiagonal() * VtD;
   }
   return 0.5 * (S + S.transpose());
 }
@@ -572,14 +602,20 @@ CalibrationResult Solver::Run() {
   const std::vector<int> free = FreeGlobals();
   double ss;
   int nr;
-  const Eigen::MatrixXd S = Information(&ss, &nr);
+  Eigen::MatrixXd cross;
+  const Eigen::MatrixXd S = Information(&ss, &nr, &cross);
   const int G = int(free.size());
-  const Eigen::MatrixXd& H = S;
   int dof = nr - G;
   for (const Frame& f : frames_) dof -= int(f.free.size());
   res.variance_factor = dof > 0 ? ss / double(dof) : 1.0;
-  const Eigen::MatrixXd C =
-      H.ldlt().solve(Eigen::MatrixXd::Identity(G, G)) * std::max(1.0, res.variance_factor);
+  const Eigen::MatrixXd S_inv = S.ldlt().solve(Eigen::MatrixXd::Identity(G, G));
+  // The corners' fixed errors b (sd tag_corner_bias_sigma each) are not estimated; the estimate
+  // moves by -S^-1 cross b, so its covariance gains K K^T sigma^2 with K = S^-1 cross (a
+  // "consider" covariance).
+  const Eigen::MatrixXd K = S_inv * cross;
+  const Eigen::MatrixXd C_fixed = std::pow(opt_.tag_corner_bias_sigma, 2) * K * K.transpose();
+  const Eigen::MatrixXd C = S_inv * std::max(1.0, res.variance_factor) + C_fixed;
+  res.tag_corners = int(corner_basis_.size());
 
   Evaluate(false, &res.rms_after, &res.rms_angle_after, &res.outliers);
 
@@ -622,6 +658,8 @@ CalibrationResult Solver::Run() {
     p.estimated = held_[std::size_t(g)].empty();
     p.held_because = held_[std::size_t(g)];
     p.sigma = std::sqrt(std::max(0.0, res.covariance(g, g)));
+    for (int a = 0; a < G; ++a)
+      if (free[std::size_t(a)] == g) p.sigma_fixed = std::sqrt(std::max(0.0, C_fixed(a, a)));
     res.parameters.push_back(p);
   }
   res.states.resize(input_.size());
@@ -703,18 +741,22 @@ std::string FormatReport(const CalibrationResult& r) {
                 r.iterations, r.converged ? "converged" : "NOT converged", r.seconds,
                 r.variance_factor, r.outliers);
   o << line;
-  std::snprintf(line, sizeof line, "%-26s %12s %12s %10s %10s  %s\n", "parameter", "before",
-                "after", "sigma", "change", "");
+  if (r.tag_corners > 0)
+    o << "Sigma includes " << r.tag_corners
+      << " tag corners' fixed errors (the same in every frame; \"of it fixed\")\n\n";
+  std::snprintf(line, sizeof line, "%-26s %12s %12s %10s %10s %10s  %s\n", "parameter", "before",
+                "after", "sigma", "of it fixed", "change", "");
   o << line;
   for (const Parameter& p : r.parameters) {
     const std::string unit = std::string("[") + ReadableUnit(p) + "]";
     if (p.estimated) {
-      std::snprintf(line, sizeof line, "%-26s %12.4f %12.4f %10.4f %10.4f  %s\n",
+      std::snprintf(line, sizeof line, "%-26s %12.4f %12.4f %10.4f %10.4f %10.4f  %s\n",
                     (p.name + " " + unit).c_str(), Readable(p, p.before), Readable(p, p.after),
-                    Readable(p, p.sigma), Readable(p, p.after - p.before), "");
+                    Readable(p, p.sigma), Readable(p, p.sigma_fixed),
+                    Readable(p, p.after - p.before), "");
     } else {
-      std::snprintf(line, sizeof line, "%-26s %12.4f %12s %10s %10s  held: %s\n",
-                    (p.name + " " + unit).c_str(), Readable(p, p.before), "(held)", "-", "-",
+      std::snprintf(line, sizeof line, "%-26s %12.4f %12s %10s %10s %10s  held: %s\n",
+                    (p.name + " " + unit).c_str(), Readable(p, p.before), "(held)", "-", "-", "-",
                     p.held_because.c_str());
     }
     o << line;

@@ -355,6 +355,40 @@ bool FrameCalibrationCost::Evaluate(double const* const* parameters, double* res
   return true;
 }
 
+bool FrameCalibrationCost::PointResiduals(double const* const* parameters,
+                                          double* residuals) const {
+  const int n = kin_.num_states();
+  for (int s = 0; s < n; ++s) at_[std::size_t(s)] = parameters[0][s] + parameters[1][s];
+  if (!kin_.Matches(at_.data())) kin_.Update(at_.data());
+  Rigid3d cam_from_mount;
+  cam_from_mount.R = kinematics::RotationFromAngleAxis(
+                         Vec3d(parameters[2][0], parameters[2][1], parameters[2][2])) *
+                     cam_from_mount_nominal_.R;
+  cam_from_mount.t =
+      cam_from_mount_nominal_.t + Vec3d(parameters[3][0], parameters[3][1], parameters[3][2]);
+  for (std::size_t i = 0; i < points_.size(); ++i) {
+    const LinkPoint& o = points_[i];
+    const Vec3d p_in_cam = cam_from_mount * (kin_.mount_from_link(o.link) * o.p_in_link);
+    if (!(p_in_cam.squaredNorm() > 0)) return false;
+    SphereResidual(o, p_in_cam, residuals + 2 * i, nullptr);
+  }
+  return true;
+}
+
+bool FrameCalibrationCost::WhitenTangentRows(double const* const* parameters, double* rows,
+                                             int cols) const {
+  std::vector<double> r(2 * points_.size());
+  if (!PointResiduals(parameters, r.data())) return false;
+  for (std::size_t i = 0; i < points_.size(); ++i) {  // each point's own whitening first
+    Eigen::Map<Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor>> Ji(
+        rows + 2 * i * std::size_t(cols), 2, cols);
+    Ji = points_[i].sqrt_info * Ji;
+  }
+  double* const blocks[1] = {rows};
+  WhitenAndRobustify(points_, groups_, r.data(), blocks, &cols, 1);
+  return true;
+}
+
 WheelFlowCost::WheelFlowCost(std::shared_ptr<KinematicsCache> kin,
                              std::shared_ptr<KinematicsCache> kin_prev,
                              const Rigid3d& cam_from_mount, int wheel_joint,

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <random>
 #include <string>
 
@@ -59,6 +60,10 @@ struct DriveOptions {
   bool steer = true;
   bool reference = true;
   std::uint64_t seed = 1;
+  // Each tag corner's error that is the same in every frame [rad per tangent axis], drawn once
+  // per drive (0: none). Its variance is in the corners' stated covariance, as in a measurer
+  // whose noise model was fitted to its errors frame by frame.
+  double corner_fixed_sigma = 0;
 };
 
 // The stated noise of the rover's sensors: 0.15 deg inclinometers, 0.5 mm / 0.2 deg pots.
@@ -80,12 +85,26 @@ std::vector<CalibrationFrame> Drive(const DriveOptions& o) {
   po.flow = false;
   std::vector<CalibrationFrame> frames;
   const int n = Nominal().num_states();
+  std::map<std::string, std::pair<Mat32d, Vec2d>> fixed;  // per corner: a basis and its error
   for (int k = 0; k < o.frames; ++k) {
     const double t = 0.25 * k;
     const std::vector<double> q = DriveAt(t, o.steer);
     CalibrationFrame f;
     f.measurements =
         testing_projected::Project(Truth(), Cam(), q, nullptr, TimestampNs(t * 1e9), 0, po, rng);
+    if (o.corner_fixed_sigma > 0)
+      for (measure::Measurement& m : f.measurements.measurements) {
+        if (m.type != measure::MeasurementType::kTagCorner) continue;
+        auto it = fixed.find(m.id);
+        if (it == fixed.end())
+          it = fixed
+                   .emplace(m.id, std::make_pair(camera::TangentBasis(m.obs.bearing),
+                                                 Vec2d(g(rng), g(rng)) * o.corner_fixed_sigma))
+                   .first;
+        m.obs.bearing = (m.obs.bearing + it->second.first * it->second.second).normalized();
+        m.obs.tangent_basis = camera::TangentBasis(m.obs.bearing);
+        m.obs.cov_tangent += std::pow(o.corner_fixed_sigma, 2) * Mat2d::Identity();
+      }
     f.start = Eigen::VectorXd::Constant(n, NAN);
     f.reference = Eigen::VectorXd::Constant(n, NAN);
     f.reference_sigma = Eigen::VectorXd::Constant(n, NAN);
@@ -159,6 +178,40 @@ TEST(CalibrationCost, GradientsMatchNumericDerivatives) {
       ceres::GradientChecker::ProbeResults results;
       std::vector<double*> params = {x.data(), dz.data(), w, tau};
       EXPECT_TRUE(checker.Probe(params.data(), 1e-6, &results)) << results.error_log;
+
+      // WhitenTangentRows on the tangent errors' own derivative with respect to the camera
+      // translation gives Evaluate's Jacobian block for it.
+      const int m = cost.num_residuals();
+      std::vector<double> r(static_cast<std::size_t>(m)), Jw(std::size_t(m) * 3),
+          Jt(std::size_t(m) * 3);
+      std::vector<double> Jx(std::size_t(m * n)), Jz(std::size_t(m * n));
+      double* jac[] = {Jx.data(), Jz.data(), Jw.data(), Jt.data()};
+      ASSERT_TRUE(cost.Evaluate(params.data(), r.data(), jac));
+      std::vector<double> at(static_cast<std::size_t>(n));
+      for (int s = 0; s < n; ++s) at[std::size_t(s)] = x[std::size_t(s)] + dz[std::size_t(s)];
+      std::vector<kinematics::Rigid3d> poses;
+      kinematics::ForwardKinematics(rover, at.data(), &poses);
+      kinematics::Rigid3d cam;
+      cam.R = kinematics::RotationFromAngleAxis(Vec3d(w[0], w[1], w[2])) * rover.cam_from_mount.R;
+      cam.t = rover.cam_from_mount.t + Vec3d(tau[0], tau[1], tau[2]);
+      std::vector<double> rows(std::size_t(m) * 3);
+      for (std::size_t i = 0; i < cost.points().size(); ++i) {
+        const estimate::LinkPoint& o = cost.points()[i];
+        const Vec3d p = cam * (poses[std::size_t(o.link)] * o.p_in_link);
+        const Vec3d u = p.normalized();
+        const Eigen::Matrix<double, 2, 3> de =
+            o.basis.transpose() * (Mat3d::Identity() - u * u.transpose()) / p.norm();
+        for (int a = 0; a < 2; ++a)
+          for (int c = 0; c < 3; ++c)
+            rows[(2 * i + std::size_t(a)) * 3 + std::size_t(c)] = de(a, c);
+      }
+      ASSERT_TRUE(cost.WhitenTangentRows(params.data(), rows.data(), 3));
+      double worst = 0, scale = 0;
+      for (std::size_t k = 0; k < rows.size(); ++k) {
+        worst = std::max(worst, std::abs(rows[k] - Jt[k]));
+        scale = std::max(scale, std::abs(Jt[k]));
+      }
+      EXPECT_LT(worst, 1e-9 * scale);
     }
 }
 
@@ -241,6 +294,49 @@ TEST(Calibrate, NoisyDataLandInsideTheReportedUncertainty) {
   const double mean_sq = sum_sq / count;
   EXPECT_GT(mean_sq, 0.5);
   EXPECT_LT(mean_sq, 1.6);
+}
+
+// Tag corners whose error is partly the same in every frame (the lens model's error where a
+// corner is imaged): averaging over frames does not remove that part, and the reported sigma
+// has to say so (CalibrationOptions::tag_corner_bias_sigma): mean squared error/sigma 0.71 with
+// it, 3.2 without (8 drives, 11 parameters each).
+TEST(Calibrate, CornersFixedErrorsAreInTheReportedUncertainty) {
+  DriveOptions o;
+  o.frames = 100;
+  o.sigma_px = 0.005;
+  o.reference_scale = 1;
+  o.corner_fixed_sigma = 5e-5;
+  double with = 0, without = 0;
+  int count = 0;
+  for (std::uint64_t seed = 21; seed < 29; ++seed) {
+    o.seed = seed;
+    const std::vector<CalibrationFrame> frames = Drive(o);
+    CalibrationOptions co;
+    co.tag_corner_bias_sigma = o.corner_fixed_sigma;
+    const CalibrationResult r = Calibrate(Nominal(), frames, co);
+    co.tag_corner_bias_sigma = 0;
+    const CalibrationResult r0 = Calibrate(Nominal(), frames, co);
+    EXPECT_EQ(r.tag_corners, 16);
+    EXPECT_EQ(r0.tag_corners, 0);
+    for (std::size_t i = 0; i < r.parameters.size(); ++i) {
+      const Parameter& p = r.parameters[i];
+      if (!p.estimated) continue;
+      SCOPED_TRACE(p.name + " seed " + std::to_string(seed));
+      ASSERT_GT(p.sigma_fixed, 0);
+      ASSERT_LT(p.sigma_fixed, p.sigma);
+      EXPECT_EQ(r0.parameters[i].sigma_fixed, 0);
+      EXPECT_NEAR(p.after, r0.parameters[i].after, 1e-9);  // the estimate itself is unchanged
+      with += std::pow((p.after - TrueValue(p)) / p.sigma, 2);
+      without += std::pow((p.after - TrueValue(p)) / r0.parameters[i].sigma, 2);
+      ++count;
+    }
+  }
+  std::printf(
+      "fixed corner errors: mean squared error/sigma %.2f with them in sigma, %.2f without\n",
+      with / count, without / count);
+  EXPECT_GT(with / count, 0.35);
+  EXPECT_LT(with / count, 1.8);
+  EXPECT_GT(without / count, 2.0);
 }
 
 TEST(Calibrate, ADriveThatNeverSteersLeavesTheSteeringOffsetsHeld) {

@@ -528,13 +528,38 @@ TEST(Cli, CalibrateWritesARoverFileThatRemovesTheOffsets) {
   ASSERT_EQ(j["parameters"].size(), 12u);
   for (const auto& p : j["parameters"]) {
     SCOPED_TRACE(p["name"].get<std::string>());
-    for (const char* key : {"before", "after", "sigma", "prior_sigma", "estimated", "truth"})
+    for (const char* key :
+         {"before", "after", "sigma", "sigma_fixed", "prior_sigma", "estimated", "truth"})
       EXPECT_TRUE(p.contains(key)) << key;
     if (!p["estimated"].get<bool>()) continue;
     EXPECT_GT(p["sigma"].get<double>(), 0);
+    EXPECT_GT(p["sigma_fixed"].get<double>(), 0);
+    EXPECT_LE(p["sigma_fixed"].get<double>(), p["sigma"].get<double>());
     EXPECT_LT(std::abs(p["error"].get<double>()), 5 * p["sigma"].get<double>());
   }
   EXPECT_EQ(j["held"].size(), 1u);
+  EXPECT_NE(r.out.find("16 tag corners' fixed errors"), std::string::npos) << r.out;
+  // Without the corners' fixed errors: the same estimate, each sigma the noise's alone.
+  const std::string file0 = out + "/calibrated0/rover.yaml";
+  Result r0 = RunOptikin("calibrate " + log + " --out " + file0 + " --measurements " + out +
+                         "/m.jsonl --tag-corner-fixed-sigma 0");
+  ASSERT_EQ(r0.code, 0) << r0.out;
+  std::ifstream jf0(file0 + ".report.json");
+  const nlohmann::json j0 = nlohmann::json::parse(jf0);
+  ASSERT_EQ(j0["parameters"].size(), 12u);
+  for (std::size_t i = 0; i < 12; ++i) {
+    const auto &p = j["parameters"][i], &p0 = j0["parameters"][i];
+    if (!p["estimated"].get<bool>()) continue;
+    SCOPED_TRACE(p["name"].get<std::string>());
+    EXPECT_EQ(p0["sigma_fixed"].get<double>(), 0);
+    EXPECT_LT(p0["sigma"].get<double>(), p["sigma"].get<double>());
+    EXPECT_NEAR(p0["after"].get<double>(), p["after"].get<double>(),
+                1e-6 * std::max(1.0, std::abs(p["after"].get<double>())));
+  }
+  EXPECT_NE(RunOptikin("calibrate " + log + " --out " + file0 + " --measurements " + out +
+                       "/m.jsonl --tag-corner-fixed-sigma -1")
+                .code,
+            0);
   EXPECT_TRUE(std::filesystem::exists(file + ".report.txt"));
   // The written file says where it came from, loads as is (its camera path resolves from its
   // own folder) ...

@@ -39,6 +39,7 @@ constexpr double kDefaultLengthSigma = 0.0005;
 struct CalibrateArgs {
   std::string log, out, rover, camera, measurements, save_measurements;
   int frames = 600;
+  double tag_corner_fixed_sigma = calibrate::CalibrationOptions().tag_corner_bias_sigma;
   std::vector<std::string> offsets, hold;
   bool offsets_given = false, no_offsets = false, no_camera = false;
 };
@@ -213,6 +214,7 @@ void RunCalibrate(const CalibrateArgs& a) {
   else if (a.offsets_given)
     co.offsets = a.offsets;
   co.hold = a.hold;
+  co.tag_corner_bias_sigma = a.tag_corner_fixed_sigma;
   calibrate::CheckOptions(rover, co);
 
   // The frames used: at most --frames, spread evenly over the log.
@@ -323,10 +325,15 @@ void RunCalibrate(const CalibrateArgs& a) {
   std::string truth_text;
   for (std::size_t i = 0; i < res.parameters.size(); ++i) {
     const calibrate::Parameter& p = res.parameters[i];
-    json q = {{"name", p.name},           {"unit", p.unit},
-              {"before", p.before},       {"after", p.after},
-              {"sigma", p.sigma},         {"prior_sigma", p.prior_sigma},
-              {"estimated", p.estimated}, {"held_because", p.held_because}};
+    json q = {{"name", p.name},
+              {"unit", p.unit},
+              {"before", p.before},
+              {"after", p.after},
+              {"sigma", p.sigma},
+              {"sigma_fixed", p.sigma_fixed},
+              {"prior_sigma", p.prior_sigma},
+              {"estimated", p.estimated},
+              {"held_because", p.held_because}};
     const auto t = truth.find(p.name);
     if (t != truth.end()) {
       q["truth"] = t->second;
@@ -414,6 +421,11 @@ void RegisterCalibrateCommand(CLI::App& app) {
                 "Joints whose zero offsets to estimate, comma-separated (default: all but wheels)")
       ->delimiter(',')
       ->each([a](const std::string&) { a->offsets_given = true; });
+  c->add_option("--tag-corner-fixed-sigma", a->tag_corner_fixed_sigma,
+                "Each tag corner's error that is the same in every frame [rad] (0: none; "
+                "docs/calibration.md)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   c->add_flag("--no-offsets", a->no_offsets, "Estimate no zero offsets (the camera pose only)");
   c->add_flag("--no-camera", a->no_camera, "Hold the camera pose (estimate zero offsets only)");
   c->add_option("--hold", a->hold,

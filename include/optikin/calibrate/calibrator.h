@@ -53,6 +53,12 @@ struct CalibrationOptions {
   // Cauchy loss scales in whitened units (standard deviations).
   double tag_robust_scale = 5;
   double colour_robust_scale = 3;
+  // Each tag corner's fixed error [rad per axis of the tangent plane]: the part of its error
+  // that is the same in every frame (the lens model's error where the corner is imaged, the
+  // edges' fit against that tag's pattern). The frames' own noise averages out over a log, this
+  // does not: the reported covariance adds its effect on the estimate (docs/calibration.md).
+  // 0: the corners' errors are independent from frame to frame.
+  double tag_corner_bias_sigma = 5e-5;
   int min_frames = 20;  // frames with measurements needed
   int max_iterations = 100;
   int threads = 2;
@@ -69,6 +75,9 @@ struct Parameter {
   std::string unit;
   double before = 0, after = 0;
   double sigma = 0;  // standard deviation of `after` (0 when held)
+  // The part of sigma that the tag corners' fixed errors make (sigma^2 = noise^2 + fixed^2;
+  // CalibrationOptions::tag_corner_bias_sigma).
+  double sigma_fixed = 0;
   double prior_sigma = 0;
   bool estimated = false;
   std::string held_because;  // why it was held (empty when estimated)
@@ -91,6 +100,7 @@ struct CalibrationResult {
   int frames = 0;       // given
   int frames_used = 0;  // with measurements used
   int points = 0;       // bearings used (tag corners, colour markers)
+  int tag_corners = 0;  // distinct tag corners, each with its own fixed error
   int outliers = 0;     // bearings whose final whitened error exceeds 3 robust scales
   int reference_priors = 0;
   // Whitened RMS of the bearing residuals (per component) and their angular RMS [rad], with the

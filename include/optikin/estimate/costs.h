@@ -144,8 +144,17 @@ class FrameCalibrationCost : public ceres::CostFunction {
                 double** jacobians) const override;
   const std::vector<LinkPoint>& points() const { return points_; }
   const std::vector<CorrelatedPoints>& groups() const { return groups_; }
+  // `rows` (2 per point, `cols` columns, row-major) is the derivative of the points' tangent-plane
+  // errors (before any whitening) with respect to something that adds to them; on return it is
+  // that of the residuals, whitened and through the robust losses as Evaluate has them at
+  // `parameters`. (The calibrator's fixed errors of the tag corners, docs/calibration.md.) False
+  // where Evaluate would fail.
+  bool WhitenTangentRows(double const* const* parameters, double* rows, int cols) const;
 
  private:
+  // The points' residuals with each point's own whitening only (what the groups and the robust
+  // losses then act on), and the camera pose; false where a point falls on the camera centre.
+  bool PointResiduals(double const* const* parameters, double* residuals) const;
   mutable KinematicsJacobian kin_;
   kinematics::Rigid3d cam_from_mount_nominal_;
   std::vector<LinkPoint> points_;
