@@ -274,7 +274,10 @@ StateEstimate SequentialEstimator::Estimate(const measure::FrameMeasurements& fr
         }
       if (k >= 3) {
         const double mean = sum / k;
-        const double var = std::max(sum2 / k - mean * mean, 0.0) / (k - 1) + 1e-10;
+        const double var =
+            std::max(std::max(sum2 / k - mean * mean, 0.0) / (k - 1),
+                     options_.flow_step_sigma_floor * options_.flow_step_sigma_floor) +
+            1e-10;
         out.state[s] = prev_.state[s] + mean;
         out.covariance(s, s) = prev_.covariance(s, s) + var;
         wheel_rate_[s] = dt > 0 ? mean / dt : 0;

@@ -461,8 +461,10 @@ TEST(SequentialEstimator, WheelAngleFollowsTheFlowBetweenCorrectionMarkers) {
   (void)wl;
   for (std::size_t k = 0; k < estimates.size(); ++k)
     EXPECT_NEAR(estimates[k].state[s], StateAt(0.1 * double(k))[std::size_t(s)], 2e-3) << k;
-  // Variance grows with every frame of flow.
-  EXPECT_GT(estimates[7].covariance(s, s), estimates[2].covariance(s, s));
+  // Variance grows with every frame of flow, by at least the floor of one frame's rotation
+  // (exact tracks agree perfectly; their shared errors would not).
+  const double floor = SequentialOptions().flow_step_sigma_floor;
+  EXPECT_GE(estimates[7].covariance(s, s) - estimates[2].covariance(s, s), 5 * floor * floor);
 }
 
 // The poster's drift reset reads the wheel angle from the marker's bearing on the wheel's

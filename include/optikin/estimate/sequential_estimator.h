@@ -18,7 +18,11 @@ struct SequentialOptions {
   double wheel_rate_sigma = 2.0;     // [rad/s] wheel speed change over a frame without flow
   double initial_wheel_sigma = kPi;  // [rad] before the first correction marker
   double outlier_mads = 3.0;         // flow tracks this many MADs from the median are dropped
-  double min_plane_cos = 0.05;       // rays closer than this to a marker's plane are not used
+  // [rad] The least sd of a wheel's rotation from one frame's flow. The tracks' spread / n
+  // alone is ~2.5x too small: their errors share the tread's departure from the cylinder and
+  // the frame's axle and steering (measured on dataset3: 4.2-5.5e-4 rad per step).
+  double flow_step_sigma_floor = 4e-4;
+  double min_plane_cos = 0.05;  // rays closer than this to a marker's plane are not used
 };
 
 class SequentialEstimator {
