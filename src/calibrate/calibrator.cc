@@ -126,6 +126,9 @@ class Solver {
 };
 
 void Solver::ParseOptions() {
+  if (!(opt_.tag_corner_bias_sigma >= 0) || !std::isfinite(opt_.tag_corner_bias_sigma))
+    throw UsageError("--tag-corner-fixed-sigma: expected a finite value >= 0 [rad], got " +
+                     Fmt("%g", opt_.tag_corner_bias_sigma));
   wheel_.assign(std::size_t(n_), false);
   angle_.assign(std::size_t(n_), true);
   for (std::size_t j = 0; j < model_.joints.size(); ++j) {

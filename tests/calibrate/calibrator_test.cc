@@ -399,6 +399,18 @@ TEST(Calibrate, TooFewFramesIsAClearError) {
   EXPECT_THROW(Calibrate(Nominal(), empty, co), InputError);
 }
 
+TEST(Calibrate, ANegativeFixedCornerErrorIsAClearError) {
+  CalibrationOptions co;
+  co.tag_corner_bias_sigma = -1e-5;
+  try {
+    CheckOptions(Nominal(), co);
+    FAIL() << "no error";
+  } catch (const UsageError& e) {
+    EXPECT_NE(std::string(e.what()).find("--tag-corner-fixed-sigma"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(Calibrate, HoldingEverythingIsAClearError) {
   CalibrationOptions co;
   co.camera = false;
