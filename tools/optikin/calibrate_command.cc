@@ -424,7 +424,7 @@ void RegisterCalibrateCommand(CLI::App& app) {
   c->add_option("--tag-corner-fixed-sigma", a->tag_corner_fixed_sigma,
                 "Each tag corner's error that is the same in every frame [rad] (0: none; "
                 "docs/calibration.md)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(CLI::Range(0.0, 0.1))
       ->capture_default_str();
   c->add_flag("--no-offsets", a->no_offsets, "Estimate no zero offsets (the camera pose only)");
   c->add_flag("--no-camera", a->no_camera, "Hold the camera pose (estimate zero offsets only)");
