@@ -296,16 +296,24 @@ FrameCalibrationCost::FrameCalibrationCost(const kinematics::RoverModel& model,
   mutable_parameter_block_sizes()->push_back(3);
 }
 
-bool FrameCalibrationCost::Evaluate(double const* const* parameters, double* residuals,
-                                    double** jacobians) const {
+Rigid3d FrameCalibrationCost::Pose(double const* const* parameters) const {
   const int n = kin_.num_states();
   for (int s = 0; s < n; ++s) at_[std::size_t(s)] = parameters[0][s] + parameters[1][s];
   if (!kin_.Matches(at_.data())) kin_.Update(at_.data());
-  const Vec3d w(parameters[2][0], parameters[2][1], parameters[2][2]);
-  const Vec3d tau(parameters[3][0], parameters[3][1], parameters[3][2]);
   Rigid3d cam_from_mount;
-  cam_from_mount.R = kinematics::RotationFromAngleAxis(w) * cam_from_mount_nominal_.R;
-  cam_from_mount.t = cam_from_mount_nominal_.t + tau;
+  cam_from_mount.R = kinematics::RotationFromAngleAxis(
+                         Vec3d(parameters[2][0], parameters[2][1], parameters[2][2])) *
+                     cam_from_mount_nominal_.R;
+  cam_from_mount.t =
+      cam_from_mount_nominal_.t + Vec3d(parameters[3][0], parameters[3][1], parameters[3][2]);
+  return cam_from_mount;
+}
+
+bool FrameCalibrationCost::Evaluate(double const* const* parameters, double* residuals,
+                                    double** jacobians) const {
+  const int n = kin_.num_states();
+  const Vec3d w(parameters[2][0], parameters[2][1], parameters[2][2]);
+  const Rigid3d cam_from_mount = Pose(parameters);
   const bool want_J = jacobians && (jacobians[0] || jacobians[1] || jacobians[2] || jacobians[3]);
   const Mat3d Jl = want_J ? kinematics::LeftJacobianSO3(w) : Mat3d::Identity();
   using Mat3k = Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor, 3, kMaxStates>;
@@ -357,15 +365,7 @@ bool FrameCalibrationCost::Evaluate(double const* const* parameters, double* res
 
 bool FrameCalibrationCost::PointResiduals(double const* const* parameters,
                                           double* residuals) const {
-  const int n = kin_.num_states();
-  for (int s = 0; s < n; ++s) at_[std::size_t(s)] = parameters[0][s] + parameters[1][s];
-  if (!kin_.Matches(at_.data())) kin_.Update(at_.data());
-  Rigid3d cam_from_mount;
-  cam_from_mount.R = kinematics::RotationFromAngleAxis(
-                         Vec3d(parameters[2][0], parameters[2][1], parameters[2][2])) *
-                     cam_from_mount_nominal_.R;
-  cam_from_mount.t =
-      cam_from_mount_nominal_.t + Vec3d(parameters[3][0], parameters[3][1], parameters[3][2]);
+  const Rigid3d cam_from_mount = Pose(parameters);
   for (std::size_t i = 0; i < points_.size(); ++i) {
     const LinkPoint& o = points_[i];
     const Vec3d p_in_cam = cam_from_mount * (kin_.mount_from_link(o.link) * o.p_in_link);

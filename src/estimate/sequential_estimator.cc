@@ -237,10 +237,12 @@ StateEstimate SequentialEstimator::Estimate(const measure::FrameMeasurements& fr
   for (const Wheel& w : wheels_) {
     const int s = w.state;
     const kinematics::Joint& joint = rover_.joints[std::size_t(w.joint)];
+    // The wheel's joint frame at this frame's axle and steering: where this frame's bearings
+    // (flow, correction markers) meet the cylinder.
+    const Rigid3d cam_from_joint = rover_.cam_from_mount * cur.mount_from_joint(w.joint);
     std::vector<double> deltas;
     if (flow) {
       const Rigid3d cam_from_link_prev = rover_.cam_from_mount * prev.mount_from_link(w.link);
-      const Rigid3d cam_from_joint = rover_.cam_from_mount * cur.mount_from_joint(w.joint);
       const Rigid3d joint_from_mount_prev = prev.mount_from_joint(w.joint).Inverse();
       for (const auto& m : frame.measurements) {
         if (m.type != MeasurementType::kFlow || m.link != w.link) continue;
@@ -298,7 +300,6 @@ StateEstimate SequentialEstimator::Estimate(const measure::FrameMeasurements& fr
     // intersected with the wheel's cylinder at this frame's axle and steering (the measurement's
     // own `wheel_angle` was read in the measurer's predicted pose: ~8 mrad off on dataset3).
     // Its variance is the bearing's carried through that intersection.
-    const Rigid3d cam_from_joint = rover_.cam_from_mount * cur.mount_from_joint(w.joint);
     for (const auto& m : frame.measurements) {
       if (m.type != MeasurementType::kCorrectionMarker || m.link != w.link) continue;
       const double psi_in_link = std::atan2(m.p_in_link[2], m.p_in_link[1]);

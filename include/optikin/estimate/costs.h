@@ -152,8 +152,10 @@ class FrameCalibrationCost : public ceres::CostFunction {
   bool WhitenTangentRows(double const* const* parameters, double* rows, int cols) const;
 
  private:
+  // The kinematics updated to state + offsets, and cam_from_mount, from the parameter blocks.
+  kinematics::Rigid3d Pose(double const* const* parameters) const;
   // The points' residuals with each point's own whitening only (what the groups and the robust
-  // losses then act on), and the camera pose; false where a point falls on the camera centre.
+  // losses then act on); false where a point falls on the camera centre.
   bool PointResiduals(double const* const* parameters, double* residuals) const;
   mutable KinematicsJacobian kin_;
   kinematics::Rigid3d cam_from_mount_nominal_;
