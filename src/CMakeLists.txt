@@ -24,13 +24,17 @@ optikin_target_defaults(optikin_estimate)
 
 # io: reading and writing the calibration files users bring (OpenCV, Kalibr, ROS, Basalt,
 # OCamCalib) and rover model files. Parsers are private dependencies.
+# libdeflate: the inflate behind the fast PNG decoder (io/png.cc), 2.4x zlib's on camera frames.
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
-add_library(optikin_io STATIC io/camera_io.cc io/log.cc io/measurements_io.cc io/rover_io.cc io/states_io.cc io/text.cc
-                              io/yaml_util.cc)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET GLOBAL libdeflate)
+add_library(optikin_io STATIC io/camera_io.cc io/log.cc io/measurements_io.cc io/png.cc
+                              io/rover_io.cc io/states_io.cc io/text.cc io/yaml_util.cc)
 # (io reads and writes the estimators' and detectors' result types, from their headers only: it
 # links neither, so the fuzz targets build without them.)
 target_link_libraries(optikin_io PUBLIC optikin_camera optikin_kinematics
-                                 PRIVATE yaml-cpp nlohmann_json::nlohmann_json ${OpenCV_LIBS})
+                                 PRIVATE yaml-cpp nlohmann_json::nlohmann_json ${OpenCV_LIBS}
+                                         PkgConfig::LIBDEFLATE)
 optikin_target_defaults(optikin_io)
 
 # sim: the synthetic world (renderer, trajectories). libapriltag for the tag family's bit

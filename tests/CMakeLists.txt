@@ -42,8 +42,9 @@ optikin_add_test(optikin_io_test
   io/camera_io_test.cc
   io/camera_io_errors_test.cc
   io/log_test.cc
+  io/png_test.cc
   io/results_io_test.cc
-  LIBS ${OpenCV_LIBS})
+  LIBS ${OpenCV_LIBS} PkgConfig::LIBDEFLATE)
 
 optikin_add_test(optikin_kinematics_test kinematics/rover_model_test.cc)
 

@@ -10,6 +10,7 @@ packages=(
   libceres-dev libeigen3-dev libopencv-dev libapriltag-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
+  libdeflate-dev  # the fast PNG decoder's inflate (src/io/png.cc; already pulled in by libopencv-dev)
   clang-format
   python3-matplotlib  # the plots of `optikin replay` (tools/plot_replay.py)
 )

@@ -3,11 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "optikin/core/error.h"
+#include "optikin/io/png.h"
 #include "text.h"
 #include "yaml_util.h"
 
@@ -292,13 +294,32 @@ void WriteImage(const std::string& path, const Image& image) {
 }
 
 Image ReadImage(const std::string& path) {
-  const cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR);
-  if (bgr.empty()) {
-    std::error_code ec;
-    if (!fs::exists(path, ec)) throw IoError(path + ": missing (no such image file)");
-    throw IoError(path + ": cannot read the image (corrupt, cut short or not an image)");
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw IoError(path + ": missing (no such image file)");
+  if (!fs::is_regular_file(path, ec)) throw IoError(path + ": not an image file (a directory?)");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(path + ": cannot open the image file (permissions?)");
+  std::vector<std::uint8_t> bytes;
+  in.seekg(0, std::ios::end);
+  const std::streamoff n = in.tellg();
+  in.seekg(0, std::ios::beg);
+  if (n > 0) {
+    bytes.resize(std::size_t(n));
+    in.read(reinterpret_cast<char*>(bytes.data()), n);
   }
+  const std::string unreadable =
+      path + ": cannot read the image (corrupt, cut short or not an image)";
+  if (!in || n <= 0) throw IoError(unreadable);
   Image im;
+  if (DecodePngFast(bytes.data(), bytes.size(), &im)) return im;
+  // Everything else (JPEG, the PNGs the fast decoder leaves, damaged files): OpenCV.
+  cv::Mat bgr;
+  try {
+    bgr = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  } catch (const cv::Exception&) {
+    bgr = cv::Mat();
+  }
+  if (bgr.empty()) throw IoError(unreadable);
   im.width = bgr.cols;
   im.height = bgr.rows;
   im.rgb.resize(std::size_t(bgr.total()) * 3);
