@@ -905,6 +905,7 @@ struct Measurer::Impl {
     cv::Mat inner;                 // seen eroded by the flow's window (its whole window seen)
     std::vector<cv::Mat> pyramid;  // of img, with derivatives, for Lucas-Kanade
     double phi0 = 0;
+    int seen_r0 = 0, seen_r1 = -1;  // the rows that can have seen cells
     bool valid = false;
   };
   std::vector<Unrolled> prev_unrolled;  // per wheel, from the previous frame
@@ -1032,6 +1033,8 @@ struct Measurer::Impl {
     }
     u.seen = cv::Mat(rows, cols, CV_8U, cv::Scalar(0));
     if (r1 < r0) return u;
+    u.seen_r0 = r0;
+    u.seen_r1 = r1;
     r0 -= r0 % kGridStep;  // the grid's nodes where the whole grid would have them
     cv::Mat mx, my;
     ProjectGrid(
@@ -1244,12 +1247,33 @@ struct Measurer::Impl {
     return true;
   }
 
+  // Wheel angle [rad] beyond which a correction marker predicted off the seen arc is not
+  // searched for, once the wheel's flow tracks it (CorrectionMarkers).
+  static constexpr double kCorrectionSearchMargin = 0.3;
+
+  // True when the marker can be on the seen arc of wheel wi: always while the wheel's flow had
+  // few tracks (start-up, or an estimate that lost the wheel: its angle is not trusted);
+  // otherwise when its predicted place is within the marker's half length and
+  // kCorrectionSearchMargin of the arc. A wheel whose estimate drifted by less than the arc's
+  // width (~2 rad) still meets its marker: both are on the arc in some frames.
+  bool MarkerCanBeSeen(const Unrolled& u, std::size_t wi, const double* state) const {
+    const WheelInfo& w = wheels[wi];
+    if (last_tracks.size() != wheels.size() || last_tracks[wi] < kFewTracks) return true;
+    const kinematics::CorrectionMarker& cm = w.markers.front();
+    const double dphi = unroll_step[wi].first;
+    const double phi = cm.angle + PhiSign(w) * state[w.state];  // where the marker is predicted
+    const double mid = Phi(u, 0.5 * (u.seen_r0 + u.seen_r1), wi);
+    const double half = 0.5 * (u.seen_r1 - u.seen_r0 + 1) * dphi;
+    return std::abs(std::remainder(phi - mid, 2 * kPi)) <=
+           half + 0.5 * cm.length / w.cyl.radius + kCorrectionSearchMargin;
+  }
+
   void CorrectionMarkers(const std::vector<Unrolled>& treads, const std::vector<Rigid3d>& poses,
-                         FrameMeasurements* fm) const {
+                         const double* state, FrameMeasurements* fm) const {
     for (std::size_t wi = 0; wi < wheels.size(); ++wi) {
       const WheelInfo& w = wheels[wi];
       const Unrolled& u = treads[wi];
-      if (w.markers.empty() || !u.valid) continue;
+      if (w.markers.empty() || !u.valid || !MarkerCanBeSeen(u, wi, state)) continue;
       const auto [dphi, dx] = unroll_step[wi];
       // The bare tread's level per row: the 10th percentile of the row (the marker and its
       // blurred rim cover up to ~80% of its width), then the median over +-0.1 rad (grousers,
@@ -1528,28 +1552,31 @@ struct Measurer::Impl {
   void Flow(const std::vector<Unrolled>& treads, const std::vector<Rigid3d>& poses,
             const double* state, FrameMeasurements* fm) const {
     if (prev_unrolled.size() != treads.size() ||
-        prev_state.size() != std::size_t(rover.num_states()))
+        prev_state.size() != std::size_t(rover.num_states())) {
+      last_tracks.clear();
       return;
+    }
     std::vector<Rigid3d> prev_poses;
     kinematics::ForwardKinematics(rover, prev_state.data(), &prev_poses);
+    if (last_tracks.size() != wheels.size()) last_tracks.assign(wheels.size(), 0);
     for (std::size_t wi = 0; wi < wheels.size(); ++wi) {
       const WheelInfo& w = wheels[wi];
       const Unrolled &cur = treads[wi], &prev = prev_unrolled[wi];
+      const int tracks_before = last_tracks[wi];
+      last_tracks[wi] = 0;  // this frame's, counted below (none when the wheel is not tracked)
       if (!cur.valid || !prev.valid || cur.pyramid.empty() || prev.pyramid.empty()) continue;
       const Rigid3d cam_from_zero = CamFromWheelZero(poses, w);
       const Rigid3d prev_cam_from_zero = CamFromWheelZero(prev_poses, w);
       // The seed: a material point moves along the rows by the predicted rotation.
       const double dtheta = state[w.state] - prev_state[std::size_t(w.state)];
       double row_shift = (prev.phi0 - cur.phi0 + PhiSign(w) * dtheta) / unroll_step[wi].first;
-      if (last_tracks.size() != wheels.size()) last_tracks.assign(wheels.size(), 0);
-      if (last_tracks[wi] < kFewTracks) {
+      if (tracks_before < kFewTracks) {
         // Up to 0.8 rad of wheel rotation either way of the prediction; coarse to fine: every
         // shift on every 4th row and column, then +-3 cells around the best on every other one
         // (a third of the work of the fine search over the whole range).
         const int range = std::min(int(0.8 / unroll_step[wi].first), cur.img.rows / 2);
         row_shift = SearchRowShift(prev, cur, SearchRowShift(prev, cur, row_shift, range, 4), 3, 2);
       }
-      last_tracks[wi] = 0;
       // Where a point that does not turn with the wheel moves along the rows (the grids of the
       // two frames are centred on different angles).
       const double static_shift = (prev.phi0 - cur.phi0) / unroll_step[wi].first;
@@ -1705,13 +1732,15 @@ struct Measurer::Impl {
         std::vector<Unrolled> treads = UnrollAll(rgb, poses);
         times.treads_ms = MsSince(&t0);
         if (opt.correction) {
-          CorrectionMarkers(treads, poses, &fm);
+          CorrectionMarkers(treads, poses, predicted, &fm);
           times.correction_ms = MsSince(&t0);
         }
         if (opt.flow && !prev_state.empty()) {
           Flow(treads, poses, predicted, &fm);
           fm.prev_timestamp_ns = prev_t;
           times.flow_ms = MsSince(&t0);
+        } else {
+          last_tracks.clear();  // no wheel tracked in this frame
         }
         prev_unrolled = std::move(treads);
       }
@@ -1720,6 +1749,7 @@ struct Measurer::Impl {
     } else {
       prev_state.clear();
       prev_unrolled.clear();
+      last_tracks.clear();
     }
     if (tags_beside.valid()) {
       FrameMeasurements side = tags_beside.get();

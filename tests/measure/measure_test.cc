@@ -397,6 +397,44 @@ TEST(Measure, CorrectionMarkerSeenWhenFacingTheCameraAndGivesTheWheelAngle) {
   EXPECT_GT(seen["wheel_fl"]->wheel_angle_sigma, 0);
 }
 
+// Once a wheel's flow tracks it, its marker is searched for only where its predicted angle can
+// put it (a bright patch on the seen arc while the marker is predicted behind the wheel is not
+// it); before that (start-up, a wheel lost), everywhere on the seen arc, whatever the
+// prediction says; and a prediction off by less than the margin still finds it.
+TEST(Measure, CorrectionMarkerIsSearchedWhereItsTrackedWheelCanPutIt) {
+  const sim::Renderer r(Rig().rover, Rig().camera, sim::RenderOptions());
+  // The marker of wheel_fl faces the camera at -0.88 rad (first test above); three frames
+  // turning towards it.
+  std::vector<std::vector<double>> q(3, std::vector<double>{0, 0, 0, 0, 0, 0, 0, 0, 0, 0});
+  std::vector<Image> im;
+  for (int k = 0; k < 3; ++k) {
+    for (int w = 6; w < 10; ++w) q[std::size_t(k)][std::size_t(w)] = -0.88 + 0.08 * (k - 2);
+    im.push_back(r.Render(q[std::size_t(k)].data(), {}, {}, std::uint64_t(40 + k)));
+  }
+  auto fl_marker = [&](bool tracked, double wheel_error) {
+    Measurer meas(Rig().rover, Rig().camera);
+    if (tracked) {
+      meas.Measure(im[0], 0, q[0].data());
+      const FrameMeasurements f1 = meas.Measure(im[1], 1, q[1].data());
+      int fl_tracks = 0;
+      for (const Measurement* m : OfType(f1, MeasurementType::kFlow))
+        fl_tracks += m->link_name == "wheel_fl";
+      EXPECT_GE(fl_tracks, 20) << "the wheel should be tracked before the test frame";
+    }
+    std::vector<double> predicted = q[2];
+    predicted[6] += wheel_error;
+    const FrameMeasurements f = meas.Measure(im[2], 2, predicted.data());
+    for (const Measurement* m : OfType(f, MeasurementType::kCorrectionMarker))
+      if (m->link_name == "wheel_fl") return true;
+    return false;
+  };
+  EXPECT_TRUE(fl_marker(true, 0.0));
+  EXPECT_TRUE(fl_marker(true, 0.2));   // within the margin
+  EXPECT_FALSE(fl_marker(true, kPi));  // predicted behind the wheel: not searched
+  EXPECT_TRUE(fl_marker(false, kPi));  // not tracked yet: searched everywhere
+  EXPECT_TRUE(fl_marker(false, 0.0));
+}
+
 // Over a revolution of the wheels, the marker is reported exactly in the frames where the
 // renderer says all of it is in view and it faces the camera within the detector's limit; frames
 // within 0.04 of that limit's cosine could go either way and are not counted.
