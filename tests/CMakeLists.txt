@@ -36,7 +36,10 @@ set_source_files_properties(calibrate/calibrator_test.cc PROPERTIES SKIP_UNITY_B
 optikin_add_test(optikin_cli_test tools/cli_test.cc LIBS nlohmann_json::nlohmann_json)
 add_dependencies(optikin_cli_test optikin_cli)
 
-optikin_add_test(optikin_measure_test measure/measure_test.cc)
+optikin_add_test(optikin_measure_test measure/measure_test.cc measure/components_test.cc
+  LIBS ${OpenCV_LIBS})
+# (components_test.cc tests a header of the measurer's own, src/measure/components.h)
+target_include_directories(optikin_measure_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
 optikin_add_test(optikin_io_test
   io/camera_io_test.cc

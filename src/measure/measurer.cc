@@ -16,6 +16,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
+#include "components.h"
 #include "optikin/core/error.h"
 
 namespace optikin::measure {
@@ -791,21 +792,23 @@ struct Measurer::Impl {
             mask_row[x] = in ? 255 : 0;
           }
         }
-        cv::Mat labels, stats, cents;
-        const int nlab = cv::connectedComponentsWithStats(mask, labels, stats, cents, 8);
+        std::vector<int> labels;
+        std::vector<Component> comps;
+        LabelComponents(mask.data, mask.cols, mask.rows, mask.step, &labels, &comps);
         int best = -1;
         double best_d = 1e18;
-        for (int k = 1; k < nlab; ++k) {
-          const double d = std::hypot(cents.at<double>(k, 0) + box.x - uv_c[0],
-                                      cents.at<double>(k, 1) + box.y - uv_c[1]);
-          if (stats.at<int>(k, cv::CC_STAT_AREA) >= 3 && d < best_d) {
+        for (std::size_t k = 0; k < comps.size(); ++k) {
+          const double d = std::hypot(comps[k].cx + box.x - uv_c[0], comps[k].cy + box.y - uv_c[1]);
+          if (comps[k].area >= 3 && d < best_d) {
             best_d = d;
-            best = k;
+            best = int(k);
           }
         }
         if (best < 0) continue;
-        const int area = stats.at<int>(best, cv::CC_STAT_AREA);
-        cv::Mat core = (labels == best);
+        const int area = comps[std::size_t(best)].area;
+        cv::Mat core(box.size(), CV_8U);
+        for (std::size_t i = 0; i < labels.size(); ++i)
+          core.data[i] = labels[i] == best + 1 ? 255 : 0;
         // Half shadow: the marker's own pixels split into bright and dark.
         cv::Mat inner;
         cv::erode(core, inner, cv::Mat(), cv::Point(-1, -1), 1);
@@ -1301,28 +1304,26 @@ struct Measurer::Impl {
       cv::morphologyEx(near, near, cv::MORPH_CLOSE,
                        cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
       near &= u.seen(roi);
-      cv::Mat labels, stats, cents;
-      const int nlab = cv::connectedComponentsWithStats(near, labels, stats, cents, 8);
+      std::vector<int> labels;
+      std::vector<Component> comps;
+      LabelComponents(near.data, near.cols, near.rows, near.step, &labels, &comps);
       const kinematics::CorrectionMarker& cm = w.markers.front();
       // The marker's size on the grid is known: a component of another size is not all of it
       // (cut by the arc's edge or by something in front) or not it.
       const double expected = (cm.length / w.cyl.radius / dphi) * (cm.width / dx);
       const Rigid3d T = CamFromWheelZero(poses, w);
-      int best = -1;
-      for (int k = 1; k < nlab; ++k) {
-        const double area = stats.at<int>(k, cv::CC_STAT_AREA);
+      const Component* best = nullptr;
+      for (const Component& c : comps) {
+        const double area = c.area;
         if (area < 0.8 * expected || area > 1.25 * expected + 4) continue;
-        if (best < 0 || area > stats.at<int>(best, cv::CC_STAT_AREA)) best = k;
+        if (!best || c.area > best->area) best = &c;
       }
-      if (best < 0) continue;
+      if (!best) continue;
       // The centre from the marker's four edges, each where the profile across it crosses
       // halfway between the tread and the marker beside it; the thresholded component's centroid
       // when an edge is not found (a neighbour too close, the grid's end).
-      const cv::Rect comp(roi.x + stats.at<int>(best, cv::CC_STAT_LEFT),
-                          roi.y + stats.at<int>(best, cv::CC_STAT_TOP),
-                          stats.at<int>(best, cv::CC_STAT_WIDTH),
-                          stats.at<int>(best, cv::CC_STAT_HEIGHT));
-      double row = roi.y + cents.at<double>(best, 1), col = roi.x + cents.at<double>(best, 0);
+      const cv::Rect comp(roi.x + best->left, roi.y + best->top, best->width, best->height);
+      double row = roi.y + best->cy, col = roi.x + best->cx;
       const bool from_edges = MarkerCentre(u, comp, &row, &col);
       const double phi = Phi(u, row, wi), x = X(u, col, wi);
       if (Facing(T, w, phi, x) < kCorrectionMarkerMinCos) continue;
@@ -1334,7 +1335,7 @@ struct Measurer::Impl {
       m.p_in_link = TreadPoint(w, cm.angle, 0);
       if (!cam.Project(Vec3d(T * TreadPoint(w, phi, x)), &m.pixel)) continue;
       // Centroid noise in cells (about pixels), and the same as an angle.
-      const double area = stats.at<int>(best, cv::CC_STAT_AREA);
+      const double area = best->area;
       const double sigma_cells =
           from_edges ? kMarkerEdgeSigmaCells : std::max(0.2, 1.2 / std::sqrt(area));
       if (!FromPixel(cam, m.pixel, sigma_cells, &m.obs)) continue;
