@@ -303,6 +303,10 @@ Image ReadImage(const std::string& path) {
   in.seekg(0, std::ios::end);
   const std::streamoff n = in.tellg();
   in.seekg(0, std::ios::beg);
+  constexpr std::streamoff kMaxImageFile = std::streamoff(1) << 30;
+  if (n > kMaxImageFile)
+    throw IoError(path + ": " + std::to_string(n >> 20) +
+                  " MiB is too large for an image file (at most 1024 MiB)");
   if (n > 0) {
     bytes.resize(std::size_t(n));
     in.read(reinterpret_cast<char*>(bytes.data()), n);

@@ -140,6 +140,9 @@ bool DecodePngFast(const std::uint8_t* data, std::size_t size, Image* image) {
   // The zlib stream must fill the image's rows exactly and end where the IDATs end.
   const std::size_t row_bytes = std::size_t(width) * std::size_t(channels);
   const std::size_t raw_bytes = std::size_t(height) * (row_bytes + 1);
+  // Deflate expands by at most 1032:1: a stream too short for the rows is refused before the
+  // rows are allocated (a few bytes claiming a gigapixel).
+  if (raw_bytes / 1032 > compressed.size() + 64) return false;
   std::unique_ptr<std::uint8_t[]> raw(new std::uint8_t[raw_bytes]);
   std::unique_ptr<libdeflate_decompressor, DecompressorDeleter> inflater(
       libdeflate_alloc_decompressor());

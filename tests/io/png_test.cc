@@ -7,7 +7,9 @@
 #include <libdeflate.h>
 
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
@@ -191,6 +193,12 @@ TEST(Png, WhatOpenCvWritesDecodesAsOpenCvDoes) {
                        {cv::IMWRITE_PNG_COMPRESSION, level, cv::IMWRITE_PNG_STRATEGY, strategy}));
       ExpectSameAsOpenCv(png);
     }
+  // A black frame at the strongest compression (~1000:1, near deflate's limit): still read.
+  Bytes black;
+  ASSERT_TRUE(cv::imencode(".png", cv::Mat(1024, 1280, CV_8UC3, cv::Scalar(0, 0, 0)), black,
+                           {cv::IMWRITE_PNG_COMPRESSION, 9}));
+  ExpectSameAsOpenCv(black);
+  std::printf("black 1280 x 1024 frame: %zu bytes of PNG\n", black.size());
 }
 
 TEST(Png, WhatItDoesNotReadIsLeftToOpenCv) {
@@ -327,6 +335,20 @@ TEST(Png, ReadImageGivesTheSameImageThroughEitherDecoder) {
         << e.what();
   }
   EXPECT_THROW(ReadImage(dir), IoError);  // a directory
+  // A file far too large for an image (sparse: no disk used) is refused before it is read.
+  {
+    std::FILE* f = std::fopen((dir + "/huge.png").c_str(), "wb");
+    std::fclose(f);
+  }
+  std::filesystem::resize_file(dir + "/huge.png", (std::uintmax_t(1) << 30) + 1);
+  try {
+    ReadImage(dir + "/huge.png");
+    ADD_FAILURE() << "a 1 GiB image file read";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("too large for an image file"), std::string::npos)
+        << e.what();
+  }
+  std::filesystem::remove(dir + "/huge.png");
 }
 
 }  // namespace
