@@ -300,9 +300,19 @@ TEST(Png, DamagedFilesAreLeftToOpenCvOrReadAsItReadsThem) {
   EXPECT_EQ(read, 0);
 }
 
+// ReadImage(path) throws an IoError whose message contains `what`.
+void ExpectReadError(const std::string& path, const std::string& what) {
+  try {
+    ReadImage(path);
+    ADD_FAILURE() << path << " read";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+  }
+}
+
 TEST(Png, ReadImageGivesTheSameImageThroughEitherDecoder) {
   const std::string dir = ::testing::TempDir() + "/optikin_png_test";
-  std::system(("mkdir -p " + dir).c_str());
+  std::filesystem::create_directories(dir);
   Image im;
   im.width = 50;
   im.height = 30;
@@ -327,27 +337,15 @@ TEST(Png, ReadImageGivesTheSameImageThroughEitherDecoder) {
     std::fwrite(cut.data(), 1, cut.size(), f);
     std::fclose(f);
   }
-  try {
-    ReadImage(dir + "/c.png");
-    ADD_FAILURE() << "a cut PNG read";
-  } catch (const IoError& e) {
-    EXPECT_NE(std::string(e.what()).find("c.png: cannot read the image"), std::string::npos)
-        << e.what();
-  }
-  EXPECT_THROW(ReadImage(dir), IoError);  // a directory
+  ExpectReadError(dir + "/c.png", "c.png: cannot read the image");
+  ExpectReadError(dir, "not an image file (a directory?)");
   // A file far too large for an image (sparse: no disk used) is refused before it is read.
   {
     std::FILE* f = std::fopen((dir + "/huge.png").c_str(), "wb");
     std::fclose(f);
   }
   std::filesystem::resize_file(dir + "/huge.png", (std::uintmax_t(1) << 30) + 1);
-  try {
-    ReadImage(dir + "/huge.png");
-    ADD_FAILURE() << "a 1 GiB image file read";
-  } catch (const IoError& e) {
-    EXPECT_NE(std::string(e.what()).find("too large for an image file"), std::string::npos)
-        << e.what();
-  }
+  ExpectReadError(dir + "/huge.png", "too large for an image file");
   std::filesystem::remove(dir + "/huge.png");
 }
 

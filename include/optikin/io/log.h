@@ -90,8 +90,10 @@ struct ReferenceSensor {
 void WriteReferenceSensors(const std::string& path,
                            const std::map<std::string, ReferenceSensor>& sensors);
 
-// Images: PNG (lossless) or JPEG (quality 95) by the file name's ending. Throws IoError, whose
-// message tells a missing file from one that cannot be decoded.
+// Images: PNG (lossless) or JPEG (quality 95) by the file name's ending. Reading: whole 8-bit
+// RGB and grey PNGs through the fast decoder (io/png.h), everything else through OpenCV, the
+// same pixels either way. Throws IoError, whose message tells a missing file, a directory, a
+// file over 1 GiB and one that cannot be decoded apart.
 void WriteImage(const std::string& path, const Image& image);
 Image ReadImage(const std::string& path);
 
