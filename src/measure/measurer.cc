@@ -1607,16 +1607,14 @@ struct Measurer::Impl {
       std::vector<float> err, err_back;
       cv::calcOpticalFlowPyrLK(prev.pyramid, cur.pyramid, a, b, st, err, win, opt.flow_levels, term,
                                cv::OPTFLOW_USE_INITIAL_FLOW);
-      // The backward track starts where the feature was (a consistent track comes straight back
-      // there) and needs no coarser level: half the cost of the forward one. On dataset1 and
-      // dataset3 the estimates moved within their noise (docs/measurements.md).
-      std::vector<cv::Point2f> back = a;
-      cv::calcOpticalFlowPyrLK(cur.pyramid, prev.pyramid, b, back, st_back, err_back, win, 0, term,
-                               cv::OPTFLOW_USE_INITIAL_FLOW);
-      int track = 0;
+      // Forward-only checks first, so the backward track runs only for features that can still
+      // be kept (a track is kept when it passes all of them; each feature is tracked on its
+      // own, so the order changes no result).
+      std::vector<std::size_t> kept;
+      std::vector<cv::Point2f> kept_b, back;
+      kept.reserve(a.size());
       for (std::size_t i = 0; i < a.size(); ++i) {
-        if (!st[i] || !st_back[i]) continue;
-        if (std::hypot(back[i].x - a[i].x, back[i].y - a[i].y) > opt.flow_fb_px) continue;
+        if (!st[i]) continue;
         // Far from the predicted motion: something that does not turn with the tread (a part
         // in front of it) or a neighbouring grouser.
         if (std::hypot(b[i].x - a[i].x, b[i].y - a[i].y - float(row_shift)) > opt.flow_gate_px)
@@ -1632,6 +1630,22 @@ struct Measurer::Impl {
         const int bx = int(std::lround(b[i].x)), by = int(std::lround(b[i].y));
         if (bx < hw || by < hw || bx >= cur.img.cols - hw || by >= cur.img.rows - hw) continue;
         if (!cur.seen.at<std::uint8_t>(by, bx)) continue;
+        kept.push_back(i);
+        kept_b.push_back(b[i]);
+        back.push_back(a[i]);
+      }
+      if (kept.empty()) continue;
+      // The backward track starts where the feature was (a consistent track comes straight back
+      // there) and needs no coarser level: half the cost of the forward one. On dataset1 and
+      // dataset3 the estimates moved within their noise (docs/measurements.md).
+      cv::calcOpticalFlowPyrLK(cur.pyramid, prev.pyramid, kept_b, back, st_back, err_back, win, 0,
+                               term, cv::OPTFLOW_USE_INITIAL_FLOW);
+      int track = 0;
+      for (std::size_t k = 0; k < kept.size(); ++k) {
+        const std::size_t i = kept[k];
+        if (!st_back[k]) continue;
+        if (std::hypot(back[k].x - a[i].x, back[k].y - a[i].y) > opt.flow_fb_px) continue;
+        const int bx = int(std::lround(b[i].x)), by = int(std::lround(b[i].y));
         // Back to the image: each end through its own frame's geometry.
         auto pixel = [&](const Rigid3d& T, const Unrolled& u, double col, double row, Vec2d* uv) {
           return cam.Project(Vec3d(T * TreadPoint(w, Phi(u, row, wi), X(u, col, wi))), uv);
