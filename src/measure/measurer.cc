@@ -17,6 +17,7 @@
 #include <opencv2/video/tracking.hpp>
 
 #include "components.h"
+#include "morphology.h"
 #include "optikin/core/error.h"
 
 namespace optikin::measure {
@@ -810,8 +811,13 @@ struct Measurer::Impl {
         for (std::size_t i = 0; i < labels.size(); ++i)
           core.data[i] = labels[i] == best + 1 ? 255 : 0;
         // Half shadow: the marker's own pixels split into bright and dark.
-        cv::Mat inner;
-        cv::erode(core, inner, cv::Mat(), cv::Point(-1, -1), 1);
+        // (Square erosion and dilation: cv::erode and cv::dilate with their default element.)
+        auto morph = [&](MorphOp op, int half) {
+          cv::Mat out(core.size(), CV_8U);
+          MorphSquare(op, core.data, core.step, core.cols, core.rows, half, out.data, out.step);
+          return out;
+        };
+        const cv::Mat inner = morph(MorphOp::kErode, 1);
         std::vector<float> vals;
         for (int y = 0; y < box.height; ++y)
           for (int x = 0; x < box.width; ++x)
@@ -831,10 +837,8 @@ struct Measurer::Impl {
         }
         // Sub-pixel centroid: each pixel weighted by its marker fraction along the line from
         // the surrounding colour to the marker's (anti-aliased rims count partly).
-        cv::Mat grown, ring;
-        cv::dilate(core, grown, cv::Mat(), cv::Point(-1, -1), 2);
-        cv::dilate(core, ring, cv::Mat(), cv::Point(-1, -1), 4);
-        ring = ring & ~grown;
+        const cv::Mat grown = morph(MorphOp::kDilate, 2);
+        const cv::Mat ring = morph(MorphOp::kDilate, 4) & ~grown;
         // The marker's colour from its interior (from all of it when too small to have one),
         // the surroundings' from the ring.
         const cv::Mat& interior = cv::countNonZero(inner) > 0 ? inner : core;
@@ -1180,8 +1184,11 @@ struct Measurer::Impl {
                                     cv::Size(opt.flow_window_px, opt.flow_window_px),
                                     opt.flow_levels);
         const int hw = opt.flow_window_px / 2;
-        cv::erode(out[wi].seen, out[wi].inner,
-                  cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * hw + 1, 2 * hw + 1)));
+        const cv::Mat& seen = out[wi].seen;
+        cv::Mat& inner = out[wi].inner;
+        inner.create(seen.size(), CV_8U);
+        MorphSquare(MorphOp::kErode, seen.data, seen.step, seen.cols, seen.rows, hw, inner.data,
+                    inner.step);
       }
     }
     return out;
