@@ -47,7 +47,7 @@ optikin_target_defaults(optikin_sim)
 # measure: the image layer (AprilTags, colour and correction markers, wheel flow) as bearings
 # with covariance. OpenCV and libapriltag stay private.
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc video)
-add_library(optikin_measure STATIC measure/components.cc measure/measurer.cc
+add_library(optikin_measure STATIC measure/components.cc measure/grid_map.cc measure/measurer.cc
   measure/morphology.cc)
 target_link_libraries(optikin_measure PUBLIC optikin_camera optikin_kinematics
                                       PRIVATE apriltag::apriltag apriltag::apriltag-utils

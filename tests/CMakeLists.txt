@@ -37,9 +37,10 @@ optikin_add_test(optikin_cli_test tools/cli_test.cc LIBS nlohmann_json::nlohmann
 add_dependencies(optikin_cli_test optikin_cli)
 
 optikin_add_test(optikin_measure_test measure/measure_test.cc measure/components_test.cc
-  measure/morphology_test.cc
+  measure/morphology_test.cc measure/grid_map_test.cc
   LIBS ${OpenCV_LIBS})
-# (components_test.cc and morphology_test.cc test headers of the measurer's own, in src/measure/)
+# (components_test.cc, grid_map_test.cc and morphology_test.cc test headers of the measurer's
+# own, in src/measure/)
 target_include_directories(optikin_measure_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
 optikin_add_test(optikin_io_test

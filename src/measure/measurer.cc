@@ -17,6 +17,7 @@
 #include <opencv2/video/tracking.hpp>
 
 #include "components.h"
+#include "grid_map.h"
 #include "morphology.h"
 #include "optikin/core/error.h"
 
@@ -357,73 +358,15 @@ struct Measurer::Impl {
     fm->full_frame_tags = true;
   }
 
-  // Fisheye pixel of each cell of a rows x cols grid, `point(x, y)` giving the camera-frame
-  // point (or ray) of cell (x, y): projected every kGridStep cells and interpolated bilinearly
-  // in between (the mapping is smooth: under 0.01 px of error at this step), directly where a
-  // node does not project. Cells that do not project get (-10, -10).
-  static constexpr int kGridStep = 4;
   static constexpr double kFitViewMargin = 0.15;  // a tracked tag's view for FitTag
   template <typename F>
-  void ProjectGrid(int rows, int cols, F&& point, cv::Mat* mx, cv::Mat* my) const {
-    const int gr = (rows - 1) / kGridStep + 2, gc = (cols - 1) / kGridStep + 2;
-    std::vector<Vec2d> node(std::size_t(gr * gc));
-    std::vector<char> ok(std::size_t(gr * gc));
-    for (int gy = 0; gy < gr; ++gy)
-      for (int gx = 0; gx < gc; ++gx) {
-        const std::size_t k = std::size_t(gy * gc + gx);
-        ok[k] = cam.Project(Vec3d(point(double(gx * kGridStep), double(gy * kGridStep))), &node[k]);
-      }
-    mx->create(rows, cols, CV_32F);
-    my->create(rows, cols, CV_32F);
-    std::vector<float> ru(static_cast<std::size_t>(gc)), rv(static_cast<std::size_t>(gc));  // row y
-    std::vector<char> rok(static_cast<std::size_t>(gc));
-    for (int y = 0; y < rows; ++y) {
-      const int gy = y / kGridStep;
-      const float fy = float(y - gy * kGridStep) / kGridStep;
-      for (int gx = 0; gx < gc; ++gx) {
-        const std::size_t k = std::size_t(gy * gc + gx), k2 = k + std::size_t(gc);
-        rok[std::size_t(gx)] = ok[k] && ok[k2];
-        ru[std::size_t(gx)] = float((1 - fy) * node[k][0] + fy * node[k2][0]);
-        rv[std::size_t(gx)] = float((1 - fy) * node[k][1] + fy * node[k2][1]);
-      }
-      float* ou = mx->ptr<float>(y);
-      float* ov = my->ptr<float>(y);
-      for (int x = 0; x < cols; ++x) {
-        const std::size_t gx = std::size_t(x / kGridStep);
-        const float fx = float(x - int(gx) * kGridStep) / kGridStep;
-        if (rok[gx] && rok[gx + 1]) {
-          ou[x] = ru[gx] + fx * (ru[gx + 1] - ru[gx]);
-          ov[x] = rv[gx] + fx * (rv[gx + 1] - rv[gx]);
-          continue;
-        }
-        Vec2d uv;
-        if (!cam.Project(Vec3d(point(double(x), double(y))), &uv)) uv = Vec2d(-10, -10);
-        ou[x] = float(uv[0]);
-        ov[x] = float(uv[1]);
-      }
-    }
+  void ProjectGrid(int rows, int cols, F&& point, GridMap* map) const {
+    measure::ProjectGrid(cam, rows, cols, std::forward<F>(point), map);
   }
-
   // Resamples the image through a map (bilinear), converting to grey (and, with `linear`, to
-  // linear intensity) only the part of the image the map reads.
-  cv::Mat Resample(const cv::Mat& rgb, cv::Mat mx, cv::Mat my, bool linear) const {
-    double x0, x1, y0, y1;
-    cv::minMaxLoc(mx, &x0, &x1);
-    cv::minMaxLoc(my, &y0, &y1);
-    const cv::Rect roi = cv::Rect(cv::Point(int(std::floor(std::max(x0, -1.0))) - 1,
-                                            int(std::floor(std::max(y0, -1.0))) - 1),
-                                  cv::Point(int(std::ceil(x1)) + 2, int(std::ceil(y1)) + 2)) &
-                         cv::Rect(0, 0, rgb.cols, rgb.rows);
-    cv::Mat out(mx.size(), CV_8U, cv::Scalar(0));
-    if (roi.area() <= 0) return out;
-    cv::Mat grey;
-    cv::cvtColor(rgb(roi), grey, cv::COLOR_RGB2GRAY);
-    if (linear)
-      cv::LUT(grey, cv::Mat(1, 256, CV_8U, const_cast<std::uint8_t*>(lin.lut8.data())), grey);
-    mx -= float(roi.x);
-    my -= float(roi.y);
-    cv::remap(grey, out, mx, my, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
-    return out;
+  // linear intensity).
+  cv::Mat Resample(const cv::Mat& rgb, const GridMap& map, bool linear) const {
+    return measure::Resample(rgb, map, linear ? lin.lut8.data() : nullptr);
   }
 
   void TrackTags(const cv::Mat& rgb, const std::vector<Rigid3d>& poses, FrameMeasurements* fm) {
@@ -465,10 +408,10 @@ struct Measurer::Impl {
       auto make_view = [&](double margin, bool blank) {
         v.n = std::clamp(int(std::ceil(2 * (1 + margin) * half * v.f)) + 8, 24, 400);
         v.c = 0.5 * (v.n - 1);
-        cv::Mat mx, my;
+        GridMap map;
         ProjectGrid(
-            v.n, v.n, [&](double px, double py) { return v.Ray(px, py); }, &mx, &my);
-        patch = Resample(rgb, mx, my, true);
+            v.n, v.n, [&](double px, double py) { return v.Ray(px, py); }, &map);
+        patch = Resample(rgb, map, true);
         if (!blank) return;
         std::vector<cv::Point> outline;
         for (const Vec3d& c : TagCorners(t.size * 10.0 / 8.0)) {
@@ -1043,7 +986,7 @@ struct Measurer::Impl {
     u.seen_r0 = r0;
     u.seen_r1 = r1;
     r0 -= r0 % kGridStep;  // the grid's nodes where the whole grid would have them
-    cv::Mat mx, my;
+    GridMap map;
     ProjectGrid(
         r1 - r0 + 1, cols,
         [&](double col, double row) {
@@ -1057,26 +1000,31 @@ struct Measurer::Impl {
           }
           return Vec3d(cam_from_zero * TreadPoint(w, Phi(u, row + r0, wi), X(u, col, wi)));
         },
-        &mx, &my);
+        &map);
+    // The image's pixels, relative to the map's region.
+    const float ox = float(map.roi.x), oy = float(map.roi.y);
     const float w_max = float(cam.width() - 0.5), h_max = float(cam.height() - 0.5);
     for (int i = r0; i <= r1; ++i) {
       const RowTest& rt = row_test[std::size_t(i)];
-      const float* rx = mx.ptr<float>(i - r0);
-      const float* ry = my.ptr<float>(i - r0);
+      const float* rx = map.mx.ptr<float>(i - r0);
+      const float* ry = map.my.ptr<float>(i - r0);
       std::uint8_t* out = u.seen.ptr<std::uint8_t>(i);
       for (int j = rt.j0; j <= rt.j1; ++j) {
         const double x = X(u, j, wi);
         if (rt.toward * rt.toward <= 0.0225 * (rt.p0sq + 2 * x * rt.ap0 + x * x))
-          continue;  // cos <= 0.15
-        if (rx[j] >= -0.5f && ry[j] >= -0.5f && rx[j] < w_max && ry[j] < h_max) out[j] = 255;
+          continue;                                    // cos <= 0.15
+        const float px = rx[j] + ox, py = ry[j] + oy;  // exact (see ProjectGrid)
+        if (px >= -0.5f && py >= -0.5f && px < w_max && py < h_max) out[j] = 255;
       }
     }
-    const cv::Mat raw = Resample(rgb, mx, my, false);
+    const cv::Mat raw = Resample(rgb, map, false);
+    // Seen cells lie in rows r0 .. r1, and in each row between its j0 and j1.
     for (int i = r0; i <= r1; ++i) {
+      const RowTest& rt = row_test[std::size_t(i)];
       const std::uint8_t* seen = u.seen.ptr<std::uint8_t>(i);
       const std::uint8_t* in = raw.ptr<std::uint8_t>(i - r0);
       float* l = u.lin.ptr<float>(i);
-      for (int j = 0; j < cols; ++j)
+      for (int j = rt.j0; j <= rt.j1; ++j)
         if (seen[j]) l[j] = lin.lut[in[j]];
     }
     // Lighting depends on the row (the tread's normal) and turns with the wheel: divide it out
@@ -1084,13 +1032,15 @@ struct Measurer::Impl {
     // it moves along the rows.
     const std::vector<float> level = RowLevels(u, -1, int(0.2 / dphi), true);
     u.img = cv::Mat(rows, cols, CV_8U, cv::Scalar(0));
-    for (int i = 0; i < rows; ++i) {
+    for (int i = r0; i <= r1; ++i) {
       if (!(level[std::size_t(i)] > 0)) continue;
       const double gain = 80.0 / level[std::size_t(i)];
-      for (int j = 0; j < cols; ++j)
-        if (u.seen.at<std::uint8_t>(i, j))
-          u.img.at<std::uint8_t>(i, j) =
-              cv::saturate_cast<std::uint8_t>(gain * u.lin.at<float>(i, j));
+      const RowTest& rt = row_test[std::size_t(i)];
+      const std::uint8_t* seen = u.seen.ptr<std::uint8_t>(i);
+      const float* l = u.lin.ptr<float>(i);
+      std::uint8_t* out = u.img.ptr<std::uint8_t>(i);
+      for (int j = rt.j0; j <= rt.j1; ++j)
+        if (seen[j]) out[j] = cv::saturate_cast<std::uint8_t>(gain * l[j]);
     }
     u.valid = true;
     return u;
