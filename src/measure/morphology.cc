@@ -7,31 +7,42 @@ namespace optikin::measure {
 namespace {
 
 // Separable: the square's minimum (maximum) is the minimum over its rows of each row's minimum
-// over its columns. Each pass takes one shifted copy at a time, so its loops vectorise.
+// over its columns. Each pass pads the image with the operation's neutral value (so pixels
+// outside take no part), then runs over it as one flat array, one shifted copy at a time: long
+// loops without branches or aliasing, which vectorise (the tread masks' rows are only 55 cells).
 template <typename Op>
-void MorphSquareWith(Op op, const std::uint8_t* src, std::size_t src_stride, int width, int height,
-                     int half, std::uint8_t* dst, std::size_t dst_stride) {
-  const std::size_t w = std::size_t(width);
-  std::vector<std::uint8_t> rows(w * std::size_t(height));  // the rows' minima
-  for (int y = 0; y < height; ++y) {
-    const std::uint8_t* in = src + std::size_t(y) * src_stride;
-    std::uint8_t* out = &rows[std::size_t(y) * w];
-    std::copy(in, in + w, out);
-    for (int d = 1; d <= std::min(half, width - 1); ++d) {
-      for (int x = d; x < width; ++x) out[x] = op(out[x], in[x - d]);
-      for (int x = 0; x + d < width; ++x) out[x] = op(out[x], in[x + d]);
+void MorphSquareWith(Op op, std::uint8_t neutral, const std::uint8_t* src, std::size_t src_stride,
+                     int width, int height, int half, std::uint8_t* dst, std::size_t dst_stride) {
+  const std::size_t w = std::size_t(width), h = std::size_t(height), r = std::size_t(half);
+  const std::size_t pw = w + 2 * r;  // a padded row
+  const std::size_t n = pw * h;
+  // Rows padded by `half` each side (and the last row's window read past its end).
+  std::vector<std::uint8_t> padded(n + 2 * r, neutral);
+  for (std::size_t y = 0; y < h; ++y)
+    std::copy(src + y * src_stride, src + y * src_stride + w, &padded[y * pw + r]);
+  // The rows' minima: at y * pw + x, over padded[y * pw + x .. + 2 half] (src columns
+  // x - half .. x + half), within `half` padded rows above and below for the second pass.
+  std::vector<std::uint8_t> rows(n + 2 * r * pw, neutral);
+  {
+    const std::uint8_t* __restrict in = padded.data();
+    std::uint8_t* __restrict out = rows.data() + r * pw;
+    std::copy(in, in + n, out);
+    for (std::size_t d = 1; d <= 2 * r; ++d)
+      for (std::size_t i = 0; i < n; ++i) out[i] = op(out[i], in[i + d]);
+  }
+  // The columns' minima of those: at y * pw + x, over rows y - half .. y + half.
+  std::vector<std::uint8_t> cols(n);
+  {
+    const std::uint8_t* __restrict in = rows.data();
+    std::uint8_t* __restrict out = cols.data();
+    std::copy(in, in + n, out);
+    for (std::size_t k = 1; k <= 2 * r; ++k) {
+      const std::uint8_t* __restrict row = in + k * pw;
+      for (std::size_t i = 0; i < n; ++i) out[i] = op(out[i], row[i]);
     }
   }
-  for (int y = 0; y < height; ++y) {
-    std::uint8_t* out = dst + std::size_t(y) * dst_stride;
-    const std::uint8_t* mid = &rows[std::size_t(y) * w];
-    std::copy(mid, mid + w, out);
-    for (int k = std::max(0, y - half); k <= std::min(height - 1, y + half); ++k) {
-      if (k == y) continue;
-      const std::uint8_t* r = &rows[std::size_t(k) * w];
-      for (std::size_t x = 0; x < w; ++x) out[x] = op(out[x], r[x]);
-    }
-  }
+  for (std::size_t y = 0; y < h; ++y)
+    std::copy(&cols[y * pw], &cols[y * pw] + w, dst + y * dst_stride);
 }
 
 }  // namespace
@@ -41,11 +52,11 @@ void MorphSquare(MorphOp op, const std::uint8_t* src, std::size_t src_stride, in
   if (width <= 0 || height <= 0) return;
   half = std::max(half, 0);
   if (op == MorphOp::kErode)
-    MorphSquareWith([](std::uint8_t a, std::uint8_t b) { return std::min(a, b); }, src, src_stride,
-                    width, height, half, dst, dst_stride);
+    MorphSquareWith([](std::uint8_t a, std::uint8_t b) { return a < b ? a : b; }, 255, src,
+                    src_stride, width, height, half, dst, dst_stride);
   else
-    MorphSquareWith([](std::uint8_t a, std::uint8_t b) { return std::max(a, b); }, src, src_stride,
-                    width, height, half, dst, dst_stride);
+    MorphSquareWith([](std::uint8_t a, std::uint8_t b) { return a > b ? a : b; }, 0, src,
+                    src_stride, width, height, half, dst, dst_stride);
 }
 
 }  // namespace optikin::measure

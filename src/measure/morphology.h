@@ -1,7 +1,8 @@
 // Erosion and dilation by a square, for the measurer's masks. OpenCV's cv::erode and
-// cv::dilate build a filter engine on every call: ~17 us for an 11 x 11 square on a 168 x 55
-// tread mask, and most of the cost on a 27 x 27 colour-marker window. These take a fraction of
-// that and give the same pixels.
+// cv::dilate build a filter engine on every call, which is most of their cost on the measurer's
+// small masks. These give the same pixels in half the time on a tread mask (the flow's 11 x 11
+// on 55 x 168 cells: 6.5 us against 12.7) and a fifth on a colour marker's 27 x 27 window
+// (0.3-0.6 us against 1.6-2.5): optikin_measure_bench's BM_MorphSquare and BM_CvErode.
 #pragma once
 
 #include <cstddef>

@@ -1,6 +1,6 @@
 # Google Benchmark targets: figures, not pass/fail. Run with tools/bench.sh or directly.
 find_package(benchmark REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS core calib3d imgproc)
 add_executable(optikin_camera_bench camera_bench.cc)
 target_link_libraries(optikin_camera_bench PRIVATE optikin::optikin benchmark::benchmark
                                                    ${OpenCV_LIBS})
@@ -13,7 +13,10 @@ target_compile_definitions(optikin_render_bench PRIVATE OPTIKIN_SOURCE_DIR="${PR
 optikin_target_defaults(optikin_render_bench)
 
 add_executable(optikin_measure_bench measure_bench.cc)
-target_link_libraries(optikin_measure_bench PRIVATE optikin::optikin benchmark::benchmark)
+target_link_libraries(optikin_measure_bench PRIVATE optikin::optikin benchmark::benchmark
+                                                    ${OpenCV_LIBS})
+# (it also times a header of the measurer's own, src/measure/morphology.h)
+target_include_directories(optikin_measure_bench PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_definitions(optikin_measure_bench PRIVATE OPTIKIN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 optikin_target_defaults(optikin_measure_bench)
 

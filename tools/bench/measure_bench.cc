@@ -10,9 +10,11 @@
 
 #include <cmath>
 #include <map>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
+#include "measure/morphology.h"
 #include "optikin/io/rover_io.h"
 #include "optikin/measure/measurer.h"
 #include "optikin/sim/renderer.h"
@@ -248,6 +250,36 @@ void BM_AllMeasurementsTwoThreads(benchmark::State& s) {
   Run(s, o, true, MeasurementType::kTagCorner);
 }
 BENCHMARK(BM_AllMeasurementsTwoThreads)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The measurer's square erosion (src/measure/morphology.h) beside cv::erode, which it replaced:
+// the flow's 11 x 11 on a tread mask (55 x 168 cells), and the colour markers' 3 x 3, 5 x 5 and
+// 9 x 9 on their 27 x 27 windows. Args: width, height, half.
+cv::Mat Blob(int w, int h) {
+  cv::Mat m(h, w, CV_8U, cv::Scalar(0));
+  cv::ellipse(m, cv::Point(w / 2, h / 2), cv::Size(w / 2, h / 2), 0, 0, 360, cv::Scalar(255), -1);
+  return m;
+}
+void BM_MorphSquare(benchmark::State& s) {
+  const cv::Mat m = Blob(int(s.range(0)), int(s.range(1)));
+  cv::Mat out(m.size(), CV_8U);
+  for (auto _ : s) {
+    MorphSquare(MorphOp::kErode, m.data, m.step, m.cols, m.rows, int(s.range(2)), out.data,
+                out.step);
+    benchmark::DoNotOptimize(out.data);
+  }
+}
+void BM_CvErode(benchmark::State& s) {
+  const cv::Mat m = Blob(int(s.range(0)), int(s.range(1)));
+  const int k = 2 * int(s.range(2)) + 1;
+  const cv::Mat element = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(k, k));
+  cv::Mat out;
+  for (auto _ : s) {
+    cv::erode(m, out, element);
+    benchmark::DoNotOptimize(out.data);
+  }
+}
+BENCHMARK(BM_MorphSquare)->Args({55, 168, 5})->Args({27, 27, 1})->Args({27, 27, 4});
+BENCHMARK(BM_CvErode)->Args({55, 168, 5})->Args({27, 27, 1})->Args({27, 27, 4});
 
 }  // namespace
 }  // namespace optikin::measure
