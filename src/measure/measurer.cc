@@ -1009,12 +1009,14 @@ struct Measurer::Impl {
       const float* rx = map.mx.ptr<float>(i - r0);
       const float* ry = map.my.ptr<float>(i - r0);
       std::uint8_t* out = u.seen.ptr<std::uint8_t>(i);
+      // Without branches, so it vectorises (X(u, j, wi) written out).
+      const double toward2 = rt.toward * rt.toward, mid_col = 0.5 * (cols - 1);
       for (int j = rt.j0; j <= rt.j1; ++j) {
-        const double x = X(u, j, wi);
-        if (rt.toward * rt.toward <= 0.0225 * (rt.p0sq + 2 * x * rt.ap0 + x * x))
-          continue;                                    // cos <= 0.15
+        const double x = (double(j) - mid_col) * dx;
+        const bool faces = !(toward2 <= 0.0225 * (rt.p0sq + 2 * x * rt.ap0 + x * x));  // cos > 0.15
         const float px = rx[j] + ox, py = ry[j] + oy;  // exact (see ProjectGrid)
-        if (px >= -0.5f && py >= -0.5f && px < w_max && py < h_max) out[j] = 255;
+        const bool in = (px >= -0.5f) & (py >= -0.5f) & (px < w_max) & (py < h_max);
+        out[j] = faces & in ? 255 : 0;
       }
     }
     const cv::Mat raw = Resample(rgb, map, false);
