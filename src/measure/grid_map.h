@@ -2,6 +2,7 @@
 // for the measurer: the grid's cells projected into the image, then the image read there.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>

@@ -359,6 +359,7 @@ struct Measurer::Impl {
   }
 
   static constexpr double kFitViewMargin = 0.15;  // a tracked tag's view for FitTag
+  // The grid's pixels and the resampling through them (src/measure/grid_map.h).
   template <typename F>
   void ProjectGrid(int rows, int cols, F&& point, GridMap* map) const {
     measure::ProjectGrid(cam, rows, cols, std::forward<F>(point), map);
