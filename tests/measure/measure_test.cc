@@ -150,7 +150,7 @@ TEST(Measure, TrackedTagEdgesFittedFromAnInexactPredictionAndCloserThanTheDetect
   off[2] -= 0.01;
   off[3] -= 0.002;
   MeasureOptions by_detector;
-  by_detector.tag_fit_edges = false;
+  by_detector.tag.fit_edges = false;
   const std::vector<TrackedErrors> e = TrackFrom({MeasureOptions(), by_detector}, off);
   const TrackedErrors &fit = e[0], &det = e[1];
   std::printf(
@@ -181,7 +181,7 @@ TEST(Measure, TrackedTagFarFromItsPredictionIsFoundByTheDetector) {
     farthest = std::max(farthest, d);
   }
   ASSERT_GT(nearest, 3.0);
-  ASSERT_LT(farthest, MeasureOptions().tag_gate_px);
+  ASSERT_LT(farthest, MeasureOptions().tag.gate_px);
   const TrackedErrors e = TrackFrom({MeasureOptions()}, off)[0];
   std::printf(
       "far from the prediction (corners %.1f-%.1f px off): RMS %.3f px, %d corners, %d "

@@ -214,10 +214,10 @@ MeasureOptions Only(bool tags, bool colour, bool correction, bool flow) {
 void BM_TagsTracked(benchmark::State& s) {
   Run(s, Only(true, false, false, false), true, MeasurementType::kTagCorner);
 }
-// The same tracked tags with libapriltag in every view (MeasureOptions::tag_fit_edges = false).
+// The same tracked tags with libapriltag in every view (TagOptions::fit_edges = false).
 void BM_TagsTrackedByDetector(benchmark::State& s) {
   MeasureOptions o = Only(true, false, false, false);
-  o.tag_fit_edges = false;
+  o.tag.fit_edges = false;
   Run(s, o, true, MeasurementType::kTagCorner);
 }
 void BM_TagsFullFrameDecimate2(benchmark::State& s) {

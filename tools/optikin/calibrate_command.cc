@@ -111,9 +111,9 @@ std::vector<calibrate::CalibrationFrame> MeasureFrames(const CalibrateArgs& a, c
   // The nominal model may be off by degrees and centimetres: wider windows around its
   // prediction. The wheels are not calibrated: no flow, no correction markers.
   measure::MeasureOptions mo;
-  mo.tag_view_margin = 1.0;
-  mo.tag_gate_px = 60;
-  mo.colour_gate_px = 40;
+  mo.tag.view_margin = 1.0;
+  mo.tag.gate_px = 60;
+  mo.colour_marker.gate_px = 40;
   mo.flow = false;
   mo.correction = false;
   std::unique_ptr<io::MeasurementsWriter> save;

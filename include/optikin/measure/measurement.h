@@ -79,7 +79,7 @@ struct FrameMeasurements {
   bool full_frame_tags = false;  // tags came from full-frame detection (start-up, recovery)
   int tags_rejected = 0;         // detections dropped: unknown id or far from the prediction
   // Tracked tags whose edges could not be fitted from the prediction, found by libapriltag in
-  // their view instead (MeasureOptions::tag_fit_edges).
+  // their view instead (TagOptions::fit_edges).
   int tags_by_detector = 0;
   int markers_dropped = 0;  // colour markers seen but dropped (half shadow, partial)
   MeasureTimes times;       // not written to measurements files

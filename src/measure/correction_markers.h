@@ -1,0 +1,47 @@
+// Correction markers: the bright patch on each wheel's tread, found on the unrolled tread
+// (tread.h) as a component of the size the rover file gives, centred on its four edges. Each
+// gives the wheel's absolute angle with its sigma, which stops the flow's drift.
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "optikin/measure/measurement.h"
+#include "optikin/measure/options.h"
+#include "tread.h"
+
+namespace optikin::measure {
+
+class CorrectionMarkerFinder {
+ public:
+  // `rover`, `cam` and `treads` must outlive it.
+  CorrectionMarkerFinder(const kinematics::RoverModel& rover, const camera::Camera& cam,
+                         const CorrectionMarkerOptions& options, const Treads& treads)
+      : rover_(rover), cam_(cam), opt_(options), treads_(treads) {}
+
+  // The markers on this frame's unrolled treads (one per wheel of `treads`), at the link poses
+  // (mount frame) and the predicted state. `angle_tracked[wi]`: the wheel's angle is trusted
+  // (its flow tracked it in the last frame), so its marker is searched only where that angle
+  // can put it; otherwise (or when `angle_tracked` is shorter) everywhere on the seen arc.
+  void Find(const std::vector<Unrolled>& unrolled, const std::vector<kinematics::Rigid3d>& poses,
+            const double* state, const std::vector<bool>& angle_tracked,
+            FrameMeasurements* fm) const;
+
+  // A correction marker's centre on the tread grid [cells] from its edges: the mean profile
+  // along the rows over the middle 60% of the marker's columns gives the leading and trailing
+  // edges, the profile along the columns over the middle 60% of its rows the two sides.
+  // `comp` is the thresholded component. False (and `row`, `col` untouched) when a profile
+  // leaves the grid or the seen cells, or an edge is not found.
+  static bool MarkerCentre(const Unrolled& u, const cv::Rect& comp, double* row, double* col);
+
+ private:
+  bool MarkerCanBeSeen(const Unrolled& u, std::size_t wi, const double* state,
+                       const std::vector<bool>& angle_tracked) const;
+
+  const kinematics::RoverModel& rover_;
+  const camera::Camera& cam_;
+  const CorrectionMarkerOptions opt_;
+  const Treads& treads_;
+};
+
+}  // namespace optikin::measure
