@@ -28,7 +28,8 @@ optikin_target_defaults(optikin_estimate)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET GLOBAL libdeflate)
-add_library(optikin_io STATIC io/camera_io.cc io/log.cc io/measurements_io.cc io/png.cc
+add_library(optikin_io STATIC io/camera_io.cc io/camera_read_text.cc io/camera_read_yaml.cc
+                              io/camera_write.cc io/log.cc io/measurements_io.cc io/png.cc
                               io/rover_io.cc io/states_io.cc io/text.cc io/yaml_util.cc)
 # (io reads and writes the estimators' and detectors' result types, from their headers only: it
 # links neither, so the fuzz targets build without them.)
@@ -65,7 +66,8 @@ target_link_libraries(optikin_replay PUBLIC optikin_io optikin_measure optikin_e
 optikin_target_defaults(optikin_replay)
 
 # calibrate: the batch calibration solver (camera-to-mount pose, joint zero offsets). No OpenCV.
-add_library(optikin_calibrate STATIC calibrate/calibrator.cc)
+add_library(optikin_calibrate STATIC calibrate/calibrator.cc calibrate/observability.cc
+                                     calibrate/reference.cc calibrate/report.cc calibrate/solver.cc)
 target_link_libraries(optikin_calibrate PUBLIC optikin_estimate optikin_io optikin_measure
                                         Ceres::ceres Threads::Threads)
 optikin_target_defaults(optikin_calibrate)
