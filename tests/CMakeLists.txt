@@ -36,11 +36,13 @@ set_source_files_properties(calibrate/calibrator_test.cc PROPERTIES SKIP_UNITY_B
 optikin_add_test(optikin_cli_test tools/cli_test.cc LIBS nlohmann_json::nlohmann_json)
 add_dependencies(optikin_cli_test optikin_cli)
 
-optikin_add_test(optikin_measure_test measure/measure_test.cc measure/components_test.cc
-  measure/morphology_test.cc measure/grid_map_test.cc
-  LIBS ${OpenCV_LIBS})
-# (components_test.cc, grid_map_test.cc and morphology_test.cc test headers of the measurer's
-# own, in src/measure/)
+optikin_add_test(optikin_measure_test measure/tags_test.cc measure/colour_markers_test.cc
+  measure/correction_markers_test.cc measure/wheel_flow_test.cc measure/measurer_test.cc
+  measure/components_test.cc measure/morphology_test.cc measure/grid_map_test.cc
+  measure/views_test.cc measure/occlusion_test.cc measure/tag_edges_test.cc
+  measure/good_features_test.cc measure/tread_test.cc
+  LIBS ${OpenCV_LIBS} apriltag::apriltag apriltag::apriltag-utils)
+# (all but the first five test the kinds' own headers, in src/measure/)
 target_include_directories(optikin_measure_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
 optikin_add_test(optikin_io_test

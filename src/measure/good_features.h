@@ -1,5 +1,7 @@
 // Shi-Tomasi corners for the wheel flow, by the rule of cv::goodFeaturesToTrack in integers and
-// mostly without branches (OpenCV's version took three times as long on the treads).
+// mostly without branches (OpenCV's version took three times as long on the treads). The scores
+// are exact integers where OpenCV's are rounded floats, so near-ties come out in another order:
+// 85-98% of the corners are OpenCV's on random textures (tests/measure/good_features_test.cc).
 #pragma once
 
 #include <opencv2/core.hpp>

@@ -1,0 +1,203 @@
+// Correction markers on rendered frames: seen exactly when visible, with the wheel angle,
+// searched where a tracked wheel can put them, and centred on their edges.
+#include "optikin/measure/measurer.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <map>
+
+#include "measure/correction_markers.h"
+#include "measure/rendered.h"
+#include "optikin/core/error.h"
+#include "optikin/sim/renderer.h"
+
+namespace optikin::measure {
+namespace {
+
+using kinematics::Rigid3d;
+using namespace testing_rendered;
+
+TEST(CorrectionMarkers, SeenWhenFacingTheCameraAndGivesTheWheelAngle) {
+  const sim::Renderer r(Rig().rover, Rig().camera, sim::RenderOptions());
+  Measurer meas(Rig().rover, Rig().camera);
+  // The camera sees each tread best where its normal points back up at the mast: -0.88 rad on
+  // the front wheels, +0.88 on the rear. Markers there on fl and rl, underneath on fr and rr.
+  const std::vector<double> q = {0, 0, 0, 0, 0, 0, -0.88, -0.88 + kPi, 0.88, 0.88 + kPi};
+  const FrameMeasurements f = meas.Measure(r.Render(q.data(), {}, {}, 3), 0, q.data());
+  std::map<std::string, const Measurement*> seen;
+  for (const Measurement* m : OfType(f, MeasurementType::kCorrectionMarker)) seen[m->link_name] = m;
+  ASSERT_TRUE(seen.count("wheel_fl"));
+  ASSERT_TRUE(seen.count("wheel_rl"));
+  EXPECT_FALSE(seen.count("wheel_fr"));
+  EXPECT_FALSE(seen.count("wheel_rr"));
+  EXPECT_NEAR(seen["wheel_fl"]->wheel_angle, 2 * kPi - 0.88, 0.02);
+  EXPECT_NEAR(seen["wheel_rl"]->wheel_angle, 0.88, 0.02);
+  EXPECT_GT(seen["wheel_fl"]->wheel_angle_sigma, 0);
+}
+
+// Once a wheel's flow tracks it, its marker is searched for only where its predicted angle can
+// put it (a bright patch on the seen arc while the marker is predicted behind the wheel is not
+// it); before that (start-up, a wheel lost), everywhere on the seen arc, whatever the
+// prediction says; and a prediction off by less than the margin still finds it.
+TEST(CorrectionMarkers, SearchedWhereItsTrackedWheelCanPutIt) {
+  const sim::Renderer r(Rig().rover, Rig().camera, sim::RenderOptions());
+  // The marker of wheel_fl faces the camera at -0.88 rad (first test above); three frames
+  // turning towards it.
+  std::vector<std::vector<double>> q(3, std::vector<double>{0, 0, 0, 0, 0, 0, 0, 0, 0, 0});
+  std::vector<Image> im;
+  for (int k = 0; k < 3; ++k) {
+    for (int w = 6; w < 10; ++w) q[std::size_t(k)][std::size_t(w)] = -0.88 + 0.08 * (k - 2);
+    im.push_back(r.Render(q[std::size_t(k)].data(), {}, {}, std::uint64_t(40 + k)));
+  }
+  auto fl_marker = [&](bool tracked, double wheel_error) {
+    Measurer meas(Rig().rover, Rig().camera);
+    if (tracked) {
+      meas.Measure(im[0], 0, q[0].data());
+      const FrameMeasurements f1 = meas.Measure(im[1], 1, q[1].data());
+      int fl_tracks = 0;
+      for (const Measurement* m : OfType(f1, MeasurementType::kFlow))
+        fl_tracks += m->link_name == "wheel_fl";
+      EXPECT_GE(fl_tracks, 20) << "the wheel should be tracked before the test frame";
+    }
+    std::vector<double> predicted = q[2];
+    predicted[6] += wheel_error;
+    const FrameMeasurements f = meas.Measure(im[2], 2, predicted.data());
+    for (const Measurement* m : OfType(f, MeasurementType::kCorrectionMarker))
+      if (m->link_name == "wheel_fl") return true;
+    return false;
+  };
+  EXPECT_TRUE(fl_marker(true, 0.0));
+  EXPECT_TRUE(fl_marker(true, 0.2));   // within the margin
+  EXPECT_FALSE(fl_marker(true, kPi));  // predicted behind the wheel: not searched
+  EXPECT_TRUE(fl_marker(false, kPi));  // not tracked yet: searched everywhere
+  EXPECT_TRUE(fl_marker(false, 0.0));
+}
+
+// Over a revolution of the wheels, the marker is reported exactly in the frames where the
+// renderer says all of it is in view and it faces the camera within the detector's limit; frames
+// within 0.04 of that limit's cosine could go either way and are not counted.
+TEST(CorrectionMarkers, ReportedExactlyWhenVisible) {
+  const sim::Renderer r(Rig().rover, Rig().camera, sim::RenderOptions());
+  Measurer meas(Rig().rover, Rig().camera);
+  const auto& rover = Rig().rover;
+  int agree = 0, seen = 0;
+  for (int step = 0; step < 24; ++step) {
+    std::vector<double> q = {0.05, 0.01, -0.04, 0, 0.1, -0.1, 0, 0, 0, 0};
+    for (int w = 0; w < 4; ++w) q[std::size_t(6 + w)] = 2 * kPi * step / 24 + 0.4 * w;
+    meas.Reset();
+    const FrameMeasurements f =
+        meas.Measure(r.Render(q.data(), {}, {}, std::uint64_t(step)), 0, q.data());
+    std::vector<Rigid3d> poses;
+    kinematics::ForwardKinematics(rover, q.data(), &poses);
+    for (const char* name : {"wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr"}) {
+      const int l = rover.LinkIndex(name);
+      const auto& link = rover.links[std::size_t(l)];
+      const double rr = link.wheel->radius, dl = 0.5 * link.correction_markers[0].length / rr,
+                   hw = 0.5 * link.correction_markers[0].width;
+      std::vector<Vec3d> pts = {poses[std::size_t(l)] * Vec3d(0, 0, rr)};
+      for (const double da : {-dl, dl})
+        for (const double x : {-hw, hw})
+          pts.push_back(poses[std::size_t(l)] * Vec3d(x, rr * std::sin(da), rr * std::cos(da)));
+      bool all = true;
+      for (bool b : r.Visible(q.data(), pts)) all = all && b;
+      const Vec3d pc = rover.cam_from_mount * pts[0];
+      const Vec3d n = rover.cam_from_mount.R * (poses[std::size_t(l)].R * Vec3d::UnitZ());
+      const double cosv = n.dot(-pc) / pc.norm();
+      Vec2d uv;
+      const bool in_image = Rig().camera.Project(pc, &uv) && Rig().camera.InImage(uv);
+      const bool truth = all && in_image && cosv >= kCorrectionMarkerMinCos;
+      if (all && std::abs(cosv - kCorrectionMarkerMinCos) < 0.04) continue;  // borderline
+      bool reported = false;
+      for (const Measurement* m : OfType(f, MeasurementType::kCorrectionMarker))
+        reported = reported || m->link_name == name;
+      EXPECT_EQ(reported, truth) << name << " step " << step << " cos " << cosv;
+      agree += reported == truth;
+      seen += truth;
+    }
+  }
+  EXPECT_GE(seen, 20) << "the sweep should show the markers in many frames";
+  std::printf("correction markers: %d agreeing decisions, %d visible\n", agree, seen);
+}
+
+// Over a revolution of the wheels, the correction markers' bearings are where the model puts
+// them: no lag along the way the wheel turns (a thresholded centroid leans towards the brighter
+// tread beside the marker, 0.1-0.3 px on dataset3, fixed per marker), and the errors fit their
+// reported covariance.
+TEST(CorrectionMarkers, CentredOnTheirEdges) {
+  const sim::Renderer r(Rig().rover, Rig().camera, sim::RenderOptions());
+  Measurer meas(Rig().rover, Rig().camera);
+  double along = 0, along2 = 0, across2 = 0, nees = 0;
+  int n = 0;
+  for (int step = 0; step < 48; ++step) {
+    std::vector<double> q = {0.03, 0.01, -0.02, 0, 0.08, -0.06, 0, 0, 0, 0};
+    for (int w = 0; w < 4; ++w) q[std::size_t(6 + w)] = 2 * kPi * step / 48 + 0.4 * w;
+    std::vector<double> q_on = q;  // the wheels turned on a little: the way a marker moves
+    for (int w = 6; w < 10; ++w) q_on[std::size_t(w)] += 1e-3;
+    meas.Reset();
+    const FrameMeasurements f =
+        meas.Measure(r.Render(q.data(), {}, {}, std::uint64_t(step)), 0, q.data());
+    const auto truth = Truth(q.data()), truth_on = Truth(q_on.data());
+    for (const Measurement* m : OfType(f, MeasurementType::kCorrectionMarker)) {
+      ASSERT_TRUE(truth.count(m->id) && truth_on.count(m->id)) << m->id;
+      Vec2d uv;
+      ASSERT_TRUE(Rig().camera.Project(m->obs.bearing, &uv));
+      const Vec2d e = uv - truth.at(m->id).pixel;
+      const Vec2d way = (truth_on.at(m->id).pixel - truth.at(m->id).pixel).normalized();
+      along += e.dot(way);
+      along2 += e.dot(way) * e.dot(way);
+      across2 += std::pow(way[0] * e[1] - way[1] * e[0], 2);
+      const Vec2d d = camera::TangentError(m->obs.tangent_basis, truth.at(m->id).obs.bearing);
+      nees += d.dot(m->obs.cov_tangent.inverse() * d) / 2;
+      ++n;
+    }
+  }
+  ASSERT_GE(n, 40) << "the sweep should show the markers in many frames";
+  const double mean = along / n;
+  std::printf(
+      "correction markers: %d, along the turn mean %.3f px, RMS %.3f px, across RMS %.3f px, "
+      "NEES/dof %.2f\n",
+      n, mean, std::sqrt(along2 / n), std::sqrt(across2 / n), nees / n);
+  EXPECT_LT(std::abs(mean), 0.04);
+  EXPECT_LT(std::sqrt(along2 / n), 0.1);
+  EXPECT_LT(std::sqrt(across2 / n), 0.1);
+  EXPECT_GT(nees / n, 0.25);
+  EXPECT_LT(nees / n, 2.5);
+}
+
+// A marker drawn on a grid with known sub-cell edges (each cell its covered fraction, as a
+// sensor's pixel area averages): its centre from the four edges to a fiftieth of a cell, and
+// no centre when an edge runs off the seen cells.
+TEST(CorrectionMarkers, TheCentreOfADrawnMarkerFromItsEdges) {
+  for (const auto& [top, bottom, left, right] :
+       std::vector<std::array<double, 4>>{{20.3, 32.7, 10.2, 25.9}, {15.0, 29.5, 8.75, 30.1}}) {
+    Unrolled u;
+    u.lin = cv::Mat(60, 40, CV_32F);
+    u.seen = cv::Mat(60, 40, CV_8U, cv::Scalar(255));
+    // Cell (i, j) covers [i - 0.5, i + 0.5] x [j - 0.5, j + 0.5].
+    auto cover = [](double a, double b, int i) {
+      return std::clamp(std::min(b, i + 0.5) - std::max(a, i - 0.5), 0.0, 1.0);
+    };
+    for (int i = 0; i < 60; ++i)
+      for (int j = 0; j < 40; ++j)
+        u.lin.at<float>(i, j) = float(0.1 + 0.6 * cover(top, bottom, i) * cover(left, right, j));
+    const cv::Rect comp(int(std::lround(left)), int(std::lround(top)),
+                        int(std::lround(right) - std::lround(left)),
+                        int(std::lround(bottom) - std::lround(top)));
+    double row = -1, col = -1;
+    ASSERT_TRUE(CorrectionMarkerFinder::MarkerCentre(u, comp, &row, &col));
+    EXPECT_NEAR(row, 0.5 * (top + bottom), 0.02);
+    EXPECT_NEAR(col, 0.5 * (left + right), 0.02);
+    // The cells beyond its right edge not seen: no centre, and row and col untouched.
+    u.seen.colRange(int(right) + 1, 40).setTo(0);
+    row = col = -1;
+    EXPECT_FALSE(CorrectionMarkerFinder::MarkerCentre(u, comp, &row, &col));
+    EXPECT_EQ(row, -1);
+    EXPECT_EQ(col, -1);
+  }
+}
+
+}  // namespace
+}  // namespace optikin::measure
