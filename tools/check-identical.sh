@@ -6,10 +6,11 @@
 #
 #   tools/check-identical.sh [--preset P] [--duration S] [--render] [--out DIR] BASE [NEW]
 #
-# BASE and NEW are optikin binaries or git revisions (a revision is built once, Release, into
-# DIR/build-<sha>). NEW defaults to build/optikin (tools/build.sh). The log (default: the
-# `dataset1` preset, 82 s, ~3.5 min to render) is rendered once with BASE into DIR/<preset>.
-# DIR defaults to out/identical. Exits 0 when everything is identical, 1 when anything differs.
+# BASE and NEW are optikin binaries or git revisions (a revision is checked out and built once,
+# Release, in DIR/build-<sha>; run `git worktree prune` after removing DIR). NEW defaults to
+# build/optikin (tools/build.sh). The log (default: the `dataset1` preset, 82 s, ~3.5 min to
+# render) is rendered once with BASE into DIR/<preset>; DIR defaults to out/identical.
+# Exits 0 when everything is identical, 1 when anything differs, 2 when a step fails.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 preset=dataset1
@@ -23,7 +24,7 @@ while [ $# -gt 0 ]; do
     --duration) duration=(--duration "$2"); shift 2 ;;
     --render) render=1; shift ;;
     --out) out="$2"; shift 2 ;;
-    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+    -h|--help) sed -n "2,15p" "$0"; exit 0 ;;
     -*) echo "check-identical: unknown option $1" >&2; exit 2 ;;
     *) args+=("$1"); shift ;;
   esac
@@ -33,6 +34,18 @@ if [ ${#args[@]} -lt 1 ] || [ ${#args[@]} -gt 2 ]; then
   exit 2
 fi
 mkdir -p "$out"
+
+# run LOGFILE COMMAND...: its output into LOGFILE, shown (and the script ended) if it fails.
+run() {
+  local logfile="$1"
+  shift
+  if ! "$@" >"$logfile" 2>&1; then
+    tail -n 20 "$logfile" >&2
+    echo "check-identical: failed: $*" >&2
+    exit 2
+  fi
+}
+
 
 # An optikin binary for BASE or NEW: the file itself, or the revision built in a worktree.
 binary() {
@@ -47,15 +60,17 @@ binary() {
     exit 2
   }
   local dir="$out/build-${sha:0:12}"
+  # The worktree stays: the binary's defaults (calib/rover.yaml) are its own tree's files.
+  if [ ! -d "$dir/src" ]; then
+    git -C "$root" worktree prune
+    git -C "$root" worktree add --force --detach "$dir/src" "$sha" >/dev/null 2>&1
+  fi
   if [ ! -x "$dir/build/optikin" ]; then
     echo "check-identical: building $what (${sha:0:12}) in $dir" >&2
-    rm -rf "$dir/src"
-    git -C "$root" worktree add --force --detach "$dir/src" "$sha" >/dev/null 2>&1
     cmake -S "$dir/src" -B "$dir/build" -DCMAKE_BUILD_TYPE=Release -DOPTIKIN_BUILD_TESTS=OFF \
       -DOPTIKIN_BUILD_BENCHMARKS=OFF -DCMAKE_UNITY_BUILD=ON -DCMAKE_UNITY_BUILD_BATCH_SIZE=16 \
       >/dev/null
     cmake --build "$dir/build" -j"$(nproc)" --target optikin_cli >/dev/null
-    git -C "$root" worktree remove --force "$dir/src" >/dev/null 2>&1 || true
   fi
   echo "$dir/build/optikin"
 }
@@ -69,7 +84,7 @@ log="$out/$preset"
 if [ ! -f "$log/cam0/data.csv" ]; then
   rm -rf "$log"
   echo "rendering $preset with the base build into $log"
-  "$base" synth --preset "$preset" "${duration[@]}" --out "$log" >/dev/null
+  run "$out/synth-base.log" "$base" synth --preset "$preset" "${duration[@]}" --out "$log"
 fi
 
 status=0
@@ -97,9 +112,9 @@ for side in base new; do
   bin=$base
   [ "$side" = new ] && bin=$new
   rm -rf "$out/$side-measure" "$out/$side-estimate"
-  "$bin" measure "$log" --out "$out/$side-measure" >/dev/null
-  "$bin" estimate "$log" --out "$out/$side-estimate" --method both --write-measurements \
-    >/dev/null
+  run "$out/$side-measure.log" "$bin" measure "$log" --out "$out/$side-measure"
+  run "$out/$side-estimate.log" "$bin" estimate "$log" --out "$out/$side-estimate" --method both \
+    --write-measurements
 done
 same "$out/base-measure/measurements.jsonl" "$out/new-measure/measurements.jsonl" \
   "optikin measure: measurements.jsonl"
@@ -116,7 +131,7 @@ fi
 
 if [ "$render" = 1 ]; then
   rm -rf "$out/$preset-new"
-  "$new" synth --preset "$preset" "${duration[@]}" --out "$out/$preset-new" >/dev/null
+  run "$out/synth-new.log" "$new" synth --preset "$preset" "${duration[@]}" --out "$out/$preset-new"
   if diff -rq "$log" "$out/$preset-new" >/dev/null; then
     echo "identical  optikin synth: every file of the log ($(find "$log" -type f | wc -l) files)"
   else
