@@ -30,7 +30,8 @@ optikin_add_test(optikin_camera_test
   camera/sphere_test.cc)
 set_source_files_properties(camera/camera_models_test.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
-optikin_add_test(optikin_estimate_test estimate/estimate_test.cc calibrate/calibrator_test.cc)
+optikin_add_test(optikin_estimate_test estimate/estimate_test.cc estimate/wheel_anchors_test.cc
+  calibrate/calibrator_test.cc)
 set_source_files_properties(calibrate/calibrator_test.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
 optikin_add_test(optikin_cli_test tools/cli_test.cc LIBS nlohmann_json::nlohmann_json)

@@ -12,6 +12,7 @@
 #include <map>
 
 #include "optikin/estimate/costs.h"
+#include "wheel_anchors.h"
 
 namespace optikin::estimate {
 
@@ -66,9 +67,10 @@ struct JointEstimator::Impl {
   StateEstimate carry;
   Eigen::VectorXd carry_velocity;
   TimestampNs nominal_period_ns = 0;
+  WheelAnchors anchors;  // which wheels to restart from their correction marker
 
   Impl(const kinematics::RoverModel& r, const JointOptions& o)
-      : rover(r), opt(o), seq(r), n(r.num_states()) {
+      : rover(r), opt(o), seq(r), n(r.num_states()), anchors(r, o) {
     kind.assign(std::size_t(n), Kind::kAngle);
     joint_of_state.assign(std::size_t(n), -1);
     lower.assign(std::size_t(n), -HUGE_VAL);
@@ -127,6 +129,7 @@ struct JointEstimator::Impl {
 
     // Parameters and the prior.
     Eigen::VectorXd x(n), x_prev(n), var_prior(n), process_sigma = Eigen::VectorXd::Zero(n);
+    std::vector<int> reanchored;  // wheel states restarted from their marker (Reanchor)
     ceres::Problem::Options popts;
     popts.enable_fast_removal = false;
     popts.disable_all_safety_checks = true;  // the blocks are built here, checked by tests
@@ -157,7 +160,16 @@ struct JointEstimator::Impl {
             std::max((velocity_known[std::size_t(s)] ? RateSigma(s) : MaxRate(s)) * dt, 1e-9);
         var_prior[s] = prev.covariance(s, s) + sigma[s] * sigma[s];
       }
-      problem.AddResidualBlock(new GaussianPriorCost(prev.state, SqrtInformation(prev.covariance)),
+      // A wheel whose markers have kept disagreeing restarts from its marker: the previous
+      // angle's variance becomes a wheel's initial one (the flow still ties it to this frame's).
+      reanchored = anchors.Update(frame, prev.state + delta, var_prior.cwiseSqrt());
+      Eigen::MatrixXd prev_cov = prev.covariance;
+      for (const int s : reanchored) {
+        prev_cov(s, s) += std::pow(InitialSigma(s), 2);
+        var_prior[s] += std::pow(InitialSigma(s), 2);
+      }
+      st.wheels_reanchored = int(reanchored.size());
+      problem.AddResidualBlock(new GaussianPriorCost(prev.state, SqrtInformation(prev_cov)),
                                nullptr, x_prev.data());
       problem.AddResidualBlock(new ProcessCost(delta, sigma), nullptr, x.data(), x_prev.data());
       process_sigma = sigma;
@@ -192,7 +204,12 @@ struct JointEstimator::Impl {
         const double branch = measured + 2 * kPi * std::round((x[s] - measured) / (2 * kPi));
         const double sd_pred = std::sqrt(var_prior[s]);
         const double sd = std::hypot(sd_pred, m.wheel_angle_sigma);
-        if (sd_pred > 0.2 || std::abs(branch - x[s]) < 3 * sd) x[s] = branch;
+        if (sd_pred > 0.2 || std::abs(branch - x[s]) < 3 * sd) {
+          // A re-anchored wheel's previous angle moves with it (the flow ties the two).
+          if (std::find(reanchored.begin(), reanchored.end(), s) != reanchored.end())
+            x_prev[s] += branch - x[s];
+          x[s] = branch;
+        }
       } else {
         continue;
       }
@@ -507,7 +524,12 @@ struct JointEstimator::Impl {
         velocity[s] = carried_wheel ? carry_velocity[s] : 0.0;
         velocity_known[i] = carried_wheel;
       } else if (out.observed[i] && prev.observed[i]) {
-        velocity[s] = std::clamp((x[s] - prev.state[s]) / dt, -MaxRate(s), MaxRate(s));
+        // A wheel's motion is this frame's angle less the previous one as solved with it (the
+        // flow ties the two): a correction marker that moves the angle (the first one a wheel
+        // sees, a re-anchoring) moves both, and is not read as a speed. Read as one, it set the
+        // wheel spinning at the largest rate, whose prediction then gated out the true flow.
+        const double from = kind[i] == Kind::kWheel ? x_prev[s] : prev.state[s];
+        velocity[s] = std::clamp((x[s] - from) / dt, -MaxRate(s), MaxRate(s));
         velocity_known[i] = true;
       }
     }
@@ -553,6 +575,7 @@ void JointEstimator::Reset() {
   impl_->have_carry = false;
   impl_->velocity.setZero();
   impl_->velocity_known.assign(impl_->velocity_known.size(), false);
+  impl_->anchors.Reset();
   impl_->nominal_period_ns = 0;
 }
 

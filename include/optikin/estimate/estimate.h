@@ -27,6 +27,9 @@ struct FrameStatus {
   // Measurements used, by MeasurementType (tag corners, colour, correction markers, flow).
   std::array<int, 4> used = {0, 0, 0, 0};
   int flow_wheels_rejected = 0;  // wheels whose flow disagreed with the prediction (gated out)
+  // Wheels whose angle was re-anchored on their correction marker in this frame, after it had
+  // disagreed with the estimate pass after pass (JointOptions::correction_reanchor_passes).
+  int wheels_reanchored = 0;
   std::string message;  // why there is no estimate, or what went wrong; empty when all is well
 };
 

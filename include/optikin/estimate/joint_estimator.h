@@ -45,6 +45,15 @@ struct JointOptions {
   double colour_robust_scale = 3.0;
   double correction_robust_scale = 3.0;
   double flow_robust_scale = 3.0;
+  // A wheel whose correction markers disagree with a confident prediction (beyond 3 sigma of
+  // the two) in this many passes of its marker in a row, each implying the same correction
+  // (within 3 sigma of the two markers plus correction_reanchor_tolerance), is re-anchored:
+  // its prior variance becomes that of a wheel not known yet, and the marker sets its angle.
+  // Markers that keep disagreeing are evidence against the estimate: without this, an angle
+  // that went wrong with a small sigma refuses every later marker (docs/estimation.md,
+  // "Re-anchoring a wheel"). A pass is a sighting half a turn or more after the last. 0: never.
+  int correction_reanchor_passes = 2;
+  double correction_reanchor_tolerance = 0.05;  // [rad] the flow's drift between two passes
   bool use_tags = true, use_colour = true, use_correction = true, use_flow = true;
   // The frame's polar bias: the standard deviation [rad] of an angle by which every tag corner
   // of a frame may be seen further from the optical axis than it is, solved for in each frame
