@@ -7,7 +7,7 @@ optikin_target_defaults(optikin_core)
 
 # camera: the camera models (header-only templates) and their non-template helpers.
 # Ceres for ceres::Jet only; no OpenCV.
-add_library(optikin_camera STATIC camera/camera.cc camera/sphere.cc)
+add_library(optikin_camera STATIC camera/camera.cc camera/response.cc camera/sphere.cc)
 target_link_libraries(optikin_camera PUBLIC optikin_core Ceres::ceres)
 optikin_target_defaults(optikin_camera)
 

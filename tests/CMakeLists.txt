@@ -27,6 +27,7 @@ endfunction()
 optikin_add_test(optikin_camera_test
   camera/camera_models_test.cc
   camera/camera_test.cc
+  camera/response_test.cc
   camera/sphere_test.cc)
 set_source_files_properties(camera/camera_models_test.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 

@@ -13,6 +13,11 @@ namespace optikin::io::internal {
 camera::Camera MakeCamera(const std::string& file, const std::string& where, camera::Model model,
                           int width, int height, const std::string& name);
 
+// The camera's optional `response` (linear, srgb, gamma G) from map `node`, named `key` in
+// errors; nothing when absent (docs/camera-formats.md, "The response").
+void ReadResponse(const YamlCtx& ctx, const YAML::Node& node, const std::string& key,
+                  camera::Camera* cam);
+
 // YAML formats (camera_read_yaml.cc). `wanted`: the camchain's camera name ("" for the first).
 camera::Camera ReadOpenCv(const YAML::Node& root, const YamlCtx& ctx);
 camera::Camera ReadKalibr(const YAML::Node& root, const YamlCtx& ctx, const std::string& wanted);

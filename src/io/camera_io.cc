@@ -112,13 +112,23 @@ Camera ReadCameraUnguarded(const std::string& text, const std::string& source_na
   if (format == CameraFormat::kAuto) format = DetectYaml(root, source_name);
   if (format_read) *format_read = format;
   const YamlCtx ctx{source_name};
+  Camera cam;
   switch (format) {
     case CameraFormat::kOpenCv:
-      return internal::ReadOpenCv(root, ctx);
-    case CameraFormat::kKalibr:
-      return internal::ReadKalibr(root, ctx, options.camera_name);
+      cam = internal::ReadOpenCv(root, ctx);
+      internal::ReadResponse(ctx, root, "response", &cam);
+      return cam;
+    case CameraFormat::kKalibr: {
+      cam = internal::ReadKalibr(root, ctx, options.camera_name);
+      const bool single = bool(root["camera_model"]);  // one camera's map, not a camchain
+      internal::ReadResponse(ctx, single ? root : root[cam.name()],
+                             single ? "response" : cam.name() + ".response", &cam);
+      return cam;
+    }
     case CameraFormat::kRos:
-      return internal::ReadRos(root, ctx);
+      cam = internal::ReadRos(root, ctx);
+      internal::ReadResponse(ctx, root, "response", &cam);
+      return cam;
     default:
       break;
   }

@@ -20,6 +20,17 @@ Camera MakeCamera(const std::string& file, const std::string& where, camera::Mod
   }
 }
 
+void ReadResponse(const YamlCtx& ctx, const YAML::Node& node, const std::string& key, Camera* cam) {
+  if (!node.IsMap()) return;
+  const YAML::Node r = node["response"];
+  if (!r) return;
+  try {
+    cam->set_response(camera::ParseResponse(AsString(ctx, r, key)));
+  } catch (const std::invalid_argument& e) {
+    throw InputError(ctx.file, At(key, r), e.what());
+  }
+}
+
 namespace {
 
 struct Matrix {

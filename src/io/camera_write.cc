@@ -23,6 +23,12 @@ std::string Unsupported(const Camera& cam, const char* format, const char* hint)
          " format has no place for the " + cam.model_name() + " model" + hint;
 }
 
+// The `response` line, when the camera's file said one (indented by `indent`).
+std::string ResponseLine(const Camera& cam, const char* indent) {
+  if (!cam.response().specified) return "";
+  return std::string(indent) + "response: " + camera::ResponseName(cam.response()) + "\n";
+}
+
 std::vector<double> KVector(double fx, double fy, double cx, double cy) {
   return {fx, 0, cx, 0, fy, cy, 0, 0, 1};
 }
@@ -38,6 +44,7 @@ std::string WriteOpenCv(const Camera& cam) {
   std::string s = "%YAML:1.0\n---\n";
   s += "image_width: " + std::to_string(cam.width()) + "\n";
   s += "image_height: " + std::to_string(cam.height()) + "\n";
+  s += ResponseLine(cam, "");
   if (const auto* kb = std::get_if<camera::KannalaBrandt>(&cam.model())) {
     const auto& p = kb->params();
     s += "fisheye_model: 1\n";
@@ -109,6 +116,7 @@ std::string WriteKalibr(const Camera& cam) {
   s +=
       "  resolution: [" + std::to_string(cam.width()) + ", " + std::to_string(cam.height()) + "]\n";
   s += "  rostopic: /" + name + "/image_raw\n";
+  s += ResponseLine(cam, "  ");
   return s;
 }
 
@@ -132,6 +140,7 @@ std::string WriteRos(const Camera& cam) {
   std::string s = "image_width: " + std::to_string(cam.width()) + "\n";
   s += "image_height: " + std::to_string(cam.height()) + "\n";
   s += "camera_name: " + (cam.name().empty() ? std::string("camera") : cam.name()) + "\n";
+  s += ResponseLine(cam, "");
   s += RosMatrix("camera_matrix", 3, 3, KVector(fx, fy, cx, cy));
   s += "distortion_model: " + model + "\n";
   s += RosMatrix("distortion_coefficients", 1, int(d.size()), d);

@@ -1,6 +1,6 @@
 // The small layer every measurement kind stands on: where a link is in the camera frame, the
 // fisheye's native resolution at a bearing, a pixel as a bearing with covariance, a tag's model
-// corners, and 8-bit codes as linear intensity. No OpenCV here.
+// corners, and 8-bit codes as linear intensity through the camera's response. No OpenCV here.
 #pragma once
 
 #include <array>
@@ -41,13 +41,14 @@ inline std::array<Vec3d, 4> TagCorners(double size) {
   return {Vec3d(-h, -h, 0), Vec3d(h, -h, 0), Vec3d(h, h, 0), Vec3d(-h, h, 0)};
 }
 
-// Linear intensity [0, 1] of an 8-bit gamma-encoded value (gamma 2.2), and the same as 8 bits.
+// Linear intensity [0, 1] of an 8-bit code value through the camera's response (gamma 2.2 when
+// its file says none), and the same as 8 bits.
 struct Linearizer {
   std::array<float, 256> lut{};
   std::array<std::uint8_t, 256> lut8{};
-  Linearizer() {
+  explicit Linearizer(const camera::Response& response = {}) {
     for (int i = 0; i < 256; ++i) {
-      lut[std::size_t(i)] = float(std::pow(i / 255.0, 2.2));
+      lut[std::size_t(i)] = float(response.ToLinear(i / 255.0));
       lut8[std::size_t(i)] = std::uint8_t(std::lround(255.0 * lut[std::size_t(i)]));
     }
   }

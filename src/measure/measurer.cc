@@ -52,6 +52,7 @@ struct Measurer::Impl {
       : rover(r),
         cam(c),
         opt(o),
+        lin(cam.response()),
         tags(rover, cam, opt.tag, lin),
         colour(rover, cam, opt.colour_marker, lin),
         treads(rover, cam, opt.tread, lin),

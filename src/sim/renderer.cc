@@ -40,7 +40,8 @@ struct Renderer::Impl {
         scene(Scene::Build(rover, opt.seed)),
         ground_textures(opt.seed),
         rays(rover, camera, opt, ground_textures.fine.max_level()),
-        shading(scene, rays, ground_textures, opt) {}
+        shading(scene, rays, ground_textures, opt),
+        sensor(camera.response()) {}
 
   // Ray through a sub-pixel position, interpolated between the neighbouring pixel rays.
   bool SubRay(double u, double v, Vec3d* d) const {

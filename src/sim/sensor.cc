@@ -4,8 +4,8 @@
 
 namespace optikin::sim {
 
-Sensor::Sensor() {
-  for (int i = 0; i < 4096; ++i) gamma_lut[i] = float(255.0 * std::pow(i / 4095.0, 1.0 / 2.2));
+Sensor::Sensor(const camera::Response& response) {
+  for (int i = 0; i < 4096; ++i) gamma_lut[i] = float(255.0 * response.FromLinear(i / 4095.0));
   gauss.resize(4096);
   for (int i = 0; i < 4096; ++i) {  // inverse normal CDF by bisection on erf
     const double p = (i + 0.5) / 4096.0;

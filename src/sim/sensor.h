@@ -1,5 +1,6 @@
-// Camera effects: the exposure gain, the sensor's gamma 2.2 encoding, Gaussian read noise and
-// 8-bit quantisation, applied pixel by pixel as the renderer hands over each radiance.
+// Camera effects: the exposure gain, the camera's response (its file's `response`: gamma 2.2,
+// sRGB or linear), Gaussian read noise and 8-bit quantisation, applied pixel by pixel as the
+// renderer hands over each radiance.
 #pragma once
 
 #include <algorithm>
@@ -7,6 +8,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "optikin/camera/response.h"
 #include "optikin/core/image.h"
 #include "optikin/sim/renderer.h"
 #include "texture.h"
@@ -15,9 +17,9 @@ namespace optikin::sim {
 
 // The tables the pixel pipeline reads.
 struct Sensor {
-  std::array<float, 4096> gamma_lut{};  // linear [0, 1] in 4096 steps -> 8-bit
+  std::array<float, 4096> gamma_lut{};  // linear [0, 1] in 4096 steps -> 8-bit code
   std::vector<float> gauss;             // standard normal quantiles, 4096 entries
-  Sensor();
+  explicit Sensor(const camera::Response& response);
 };
 
 // Exposure, gamma, sensor noise and 8-bit quantisation, pixel by pixel, straight into the image

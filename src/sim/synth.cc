@@ -64,7 +64,9 @@ camera::Camera ScaleCamera(const camera::Camera& cam, int width, int height) {
         if constexpr (std::is_same_v<M, camera::Scaramuzza>) {
           throw UnsupportedError("cannot rescale a Scaramuzza camera; render at its own size");
         } else {
-          return camera::Camera(M(scale(m.params())), width, height, cam.name());
+          camera::Camera out(M(scale(m.params())), width, height, cam.name());
+          out.set_response(cam.response());
+          return out;
         }
       },
       cam.model());
@@ -258,6 +260,10 @@ SynthResult Synthesize(const std::string& nominal_rover_file, const SynthOptions
         o.perturbation ? *o.perturbation
                        : (o.preset == "calibration" ? CalibrationPerturbation() : Perturbation());
     truth.rover = Perturb(nominal.rover, p);
+  }
+  if (o.response) {
+    nominal.camera.set_response(*o.response);
+    truth.camera.set_response(*o.response);
   }
 
   // A fresh folder: never mix old and new frames.

@@ -19,6 +19,11 @@ std::string Data(const std::string& name) {
   return std::string(OPTIKIN_TEST_DATA_DIR) + "/cameras/" + name;
 }
 
+std::string FileText(const std::string& path) {
+  std::ifstream f(path);
+  return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+}
+
 std::filesystem::path TempDir() {
   const auto dir =
       std::filesystem::temp_directory_path() / ("optikin_io_test_" + std::to_string(::getpid()));
@@ -308,6 +313,48 @@ TEST(ReadCamera, ReadsWhatOpenCvFileStorageWrites) {
   EXPECT_EQ(Params(c),
             (std::vector<double>{310.1, 309.9, 640.3, 511.7, 0.01, -0.002, 0.0003, -0.00004}));
   std::filesystem::remove_all(dir);
+}
+
+// The optional `response` key: read in each YAML format (a camchain's per camera), absent means
+// optikin's default, written back by every writer, and a bad value names the file and the key.
+TEST(ReadCamera, TheResponseKeyInEveryYamlFormat) {
+  const std::string opencv = FileText(Data("opencv_fisheye.yaml"));
+  const std::string ros = FileText(Data("ros_camera_info_equidistant.yaml"));
+  const std::string kalibr = FileText(Data("kalibr_camchain.yaml"));
+  EXPECT_FALSE(ReadCameraFromString(opencv, "a.yaml").response().specified);
+  const Camera o = ReadCameraFromString(opencv + "\nresponse: linear\n", "o.yaml");
+  EXPECT_TRUE(o.response().specified);
+  EXPECT_EQ(o.response().curve, camera::Response::Curve::kLinear);
+  EXPECT_EQ(
+      camera::ResponseName(ReadCameraFromString(ros + "\nresponse: srgb\n", "r.yaml").response()),
+      "srgb");
+  // A camchain: the response of the camera asked for, under its own key.
+  std::string chain = kalibr;
+  chain.replace(chain.find("cam1:"), 5, "cam1:\n  response: gamma 1.8");
+  CameraReadOptions c1, c0;
+  c1.camera_name = "cam1";
+  c0.camera_name = "cam0";
+  EXPECT_EQ(camera::ResponseName(ReadCameraFromString(chain, "k.yaml", c1).response()),
+            "gamma 1.8");
+  EXPECT_FALSE(ReadCameraFromString(chain, "k.yaml", c0).response().specified);
+  // Written back by each writer that can hold the model.
+  for (const CameraFormat f : {CameraFormat::kOpenCv, CameraFormat::kKalibr, CameraFormat::kRos}) {
+    const Camera back = ReadCameraFromString(WriteCameraToString(o, f), "back.yaml");
+    EXPECT_TRUE(back.response().specified) << CameraFormatName(f);
+    EXPECT_EQ(back.response().curve, camera::Response::Curve::kLinear) << CameraFormatName(f);
+    EXPECT_EQ(WriteCameraToString(ReadCameraFromString(opencv, "a.yaml"), f).find("response"),
+              std::string::npos)
+        << "no response line when the file had none, " << CameraFormatName(f);
+  }
+  try {
+    ReadCameraFromString(opencv + "\nresponse: sepia\n", "bad.yaml");
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("bad.yaml"), std::string::npos) << m;
+    EXPECT_NE(m.find("response"), std::string::npos) << m;
+    EXPECT_NE(m.find("expected `linear`, `srgb` or `gamma G`"), std::string::npos) << m;
+  }
 }
 
 }  // namespace

@@ -253,5 +253,49 @@ TEST(Tags, TagsOutOfViewFacingAwayOrHiddenAreNotReported) {
   }
 }
 
+// A linear camera (its file says `response: linear`): read through its own response, its tags'
+// corners land on the truth; read with the gamma 2.2 assumed when a file says nothing, every
+// edge's half-light step is found too far out and each tag comes out larger (measured: the
+// corners 0.26 px out from their tag's centre on average, RMS 0.28 px against the truth; through
+// its own response 0.00 px out, RMS 0.02 px).
+TEST(Tags, ALinearCamerasCornersAreUnbiasedThroughItsOwnResponse) {
+  camera::Camera linear = Rig().camera;
+  linear.set_response(camera::ParseResponse("linear"));
+  const sim::Renderer r(Rig().rover, linear, sim::RenderOptions());
+  const Image im = r.Render(kStates[1].data(), {}, {}, 3);
+  const auto truth = Truth(kStates[1].data());
+  // Per corner: how far further from its tag's centre than the truth [px].
+  auto outward = [&](const camera::Camera& as, double* rms) {
+    Measurer meas(Rig().rover, as);
+    const FrameMeasurements f = meas.Measure(im, 0, kStates[1].data());
+    const auto corners = OfType(f, MeasurementType::kTagCorner);
+    EXPECT_EQ(corners.size(), 16u);
+    double sum = 0, sum2 = 0;
+    for (std::size_t t = 0; t + 4 <= corners.size(); t += 4) {
+      Vec2d centre = Vec2d::Zero();
+      for (std::size_t a = 0; a < 4; ++a) centre += 0.25 * truth.at(corners[t + a]->id).pixel;
+      for (std::size_t a = 0; a < 4; ++a) {
+        const Measurement& m = *corners[t + a];
+        Vec2d uv;
+        EXPECT_TRUE(as.Project(m.obs.bearing, &uv));
+        sum += (uv - centre).norm() - (truth.at(m.id).pixel - centre).norm();
+        sum2 += std::pow(PixelError(m, truth.at(m.id)), 2);
+      }
+    }
+    *rms = std::sqrt(sum2 / std::max<std::size_t>(1, corners.size()));
+    return sum / std::max<std::size_t>(1, corners.size());
+  };
+  double rms_own = 0, rms_assumed = 0;
+  const double own = outward(linear, &rms_own);
+  const double assumed = outward(Rig().camera, &rms_assumed);
+  std::printf(
+      "linear camera: corners %.3f px out (RMS %.3f) through its response, %.3f px out "
+      "(RMS %.3f) with gamma 2.2 assumed\n",
+      own, rms_own, assumed, rms_assumed);
+  EXPECT_LT(std::abs(own), 0.03);
+  EXPECT_LT(rms_own, 0.15);
+  EXPECT_GT(assumed, 0.15);
+}
+
 }  // namespace
 }  // namespace optikin::measure

@@ -246,5 +246,39 @@ TEST(Renderer, OutsideTheLensCircleIsBlack) {
   EXPECT_EQ(corner[0] + corner[1] + corner[2], 0);
 }
 
+// The renderer encodes the light through the camera's response: with no sensor noise, every
+// pixel of a linear camera's frame is what the gamma 2.2 camera's code means in light (to the
+// codes' rounding), and an sRGB camera's likewise through its own curve.
+TEST(Renderer, DrawsThroughTheCamerasResponse) {
+  const io::RoverSetup s = HalfSize();
+  RenderOptions o;
+  o.noise_sigma = 0;
+  const std::vector<double> q = {0.05, 0, 0, 0, 0.1, -0.1, 1, 2, 3, 4};
+  const Image gamma = Renderer(s.rover, s.camera, o).Render(q.data(), {}, {}, 1);
+  for (const char* name : {"linear", "srgb"}) {
+    camera::Camera cam = s.camera;
+    cam.set_response(camera::ParseResponse(name));
+    const Image im = Renderer(s.rover, cam, o).Render(q.data(), {}, {}, 1);
+    ASSERT_EQ(im.rgb.size(), gamma.rgb.size());
+    const camera::Response g22;
+    int compared = 0, off = 0;
+    for (std::size_t i = 0; i < im.rgb.size(); i += 97) {
+      if (gamma.rgb[i] < 20) continue;  // the dark end, where a code spans many of the other's
+      const double light = g22.ToLinear(gamma.rgb[i] / 255.0);
+      const double expected = 255 * cam.response().FromLinear(light);
+      // Half a code of each camera's rounding, carried through the curves.
+      const double tol =
+          0.5 + 0.5 *
+                    std::abs(cam.response().FromLinear(g22.ToLinear((gamma.rgb[i] + 1) / 255.0)) -
+                             cam.response().FromLinear(light)) *
+                    255;
+      off += std::abs(im.rgb[i] - expected) > tol + 0.5;
+      ++compared;
+    }
+    EXPECT_GT(compared, 1000) << name;
+    EXPECT_EQ(off, 0) << name;
+  }
+}
+
 }  // namespace
 }  // namespace optikin::sim

@@ -50,6 +50,8 @@ void RunInfo(const InfoArgs& a) {
     j["name"] = cam.name();
     j["width"] = cam.width();
     j["height"] = cam.height();
+    j["response"] = camera::ResponseName(cam.response());
+    j["response_from_file"] = cam.response().specified;
     nlohmann::json p = nlohmann::json::object();
     for (const auto& [k, v] : params) p[k] = v;
     j["parameters"] = p;
@@ -69,6 +71,8 @@ void RunInfo(const InfoArgs& a) {
   if (!cam.name().empty()) std::cout << "camera:         " << cam.name() << "\n";
   std::cout << "model:          " << cam.model_name() << "\n";
   std::cout << "image:          " << cam.width() << " x " << cam.height() << " px\n";
+  std::cout << "response:       " << camera::ResponseName(cam.response())
+            << (cam.response().specified ? "\n" : " (not in the file: optikin's default)\n");
   std::cout << "parameters:\n";
   for (const auto& [k, v] : params) {
     char buf[64];

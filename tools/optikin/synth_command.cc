@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <memory>
+#include <stdexcept>
 
 #include "commands.h"
 #include "optikin/core/error.h"
@@ -18,6 +19,7 @@ struct SynthArgs {
   sim::SynthOptions opt;
   double duration = 0, noise = -1;
   int width = 0, height = 0;
+  std::string response;
   std::vector<double> cam_rot_deg, cam_trans_mm;
   double steer_deg = 0, roll_deg = 0;
   bool perturb_given = false, no_perturb = false, no_shadows = false;
@@ -41,6 +43,13 @@ void Run(SynthArgs& a) {
   if (a.height != 0) a.opt.height = a.height;
   if (a.noise_given) a.opt.render.noise_sigma = a.noise;
   if (a.no_shadows) a.opt.render.shadows = false;
+  if (!a.response.empty()) {
+    try {
+      a.opt.response = camera::ParseResponse(a.response);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--response: ") + e.what());
+    }
+  }
   if (a.no_perturb || a.perturb_given) {
     sim::Perturbation p;
     if (a.cam_rot_deg.size() == 3)
@@ -97,6 +106,9 @@ void RegisterSynthCommand(CLI::App& app) {
   c->add_option("--noise", a->noise, "Sensor noise sigma [8-bit DN] (default 1.5)")
       ->each([a](const std::string&) { a->noise_given = true; });
   c->add_flag("--no-shadows", a->no_shadows, "No cast shadows");
+  c->add_option("--response", a->response,
+                "The camera's response: linear, srgb or \"gamma G\" (rendered with, and written "
+                "to the log's camera files; default: the camera file's, gamma 2.2 if none)");
   c->add_option("--supersampling", a->opt.render.supersampling, "Samples per axis on edge pixels")
       ->capture_default_str();
   c->add_option("--motion-blur", a->opt.motion_blur_samples, "Sub-frames per frame (1: off)")

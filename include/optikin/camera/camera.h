@@ -14,6 +14,7 @@
 #include "optikin/camera/extended_unified.h"
 #include "optikin/camera/kannala_brandt.h"
 #include "optikin/camera/pinhole_radtan.h"
+#include "optikin/camera/response.h"
 #include "optikin/camera/scaramuzza.h"
 #include "optikin/camera/unified.h"
 
@@ -44,6 +45,9 @@ class Camera {
   int height() const { return height_; }
   // Free-form name (e.g. Kalibr's `cam0` or ROS `camera_name`); may be empty.
   const std::string& name() const { return name_; }
+  // How its code values relate to light (the camera file's `response`; gamma 2.2 unless it says).
+  const Response& response() const { return response_; }
+  void set_response(const Response& response) { response_ = response; }
 
   // Point (or bearing) in the camera frame -> pixel (OpenCV convention, docs/conventions.md).
   // False outside the model's domain. The pixel may still lie outside the image: see InImage.
@@ -72,6 +76,7 @@ class Camera {
   int width_ = 0;
   int height_ = 0;
   std::string name_;
+  Response response_;
 };
 
 // What `optikin camera info` reports about a camera's view, found by unprojecting a grid of

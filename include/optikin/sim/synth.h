@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 
+#include "optikin/camera/response.h"
 #include "optikin/io/rover_io.h"
 #include "optikin/sim/renderer.h"
 #include "optikin/sim/trajectory.h"
@@ -44,6 +45,9 @@ struct SynthOptions {
   double frame_drop_probability = 0;         // frames rendered but not written
   std::optional<Perturbation> perturbation;  // default: the preset's (calibration: perturbed)
   std::string true_rover_file;               // render with this rover instead (its camera too)
+  // The camera's response: rendered with, and written to the log's camera files (default: the
+  // camera file's own, gamma 2.2 when it says none).
+  std::optional<camera::Response> response;
   int threads = 2;
 };
 
