@@ -129,7 +129,7 @@ struct JointEstimator::Impl {
 
     // Parameters and the prior.
     Eigen::VectorXd x(n), x_prev(n), var_prior(n), process_sigma = Eigen::VectorXd::Zero(n);
-    std::vector<int> reanchored;  // wheel states restarted from their marker (Reanchor)
+    std::vector<int> reanchored;  // wheel states restarted from their marker (WheelAnchors)
     ceres::Problem::Options popts;
     popts.enable_fast_removal = false;
     popts.disable_all_safety_checks = true;  // the blocks are built here, checked by tests
@@ -162,7 +162,8 @@ struct JointEstimator::Impl {
       }
       // A wheel whose markers have kept disagreeing restarts from its marker: the previous
       // angle's variance becomes a wheel's initial one (the flow still ties it to this frame's).
-      reanchored = anchors.Update(frame, prev.state + delta, var_prior.cwiseSqrt());
+      reanchored =
+          anchors.Update(frame, wheel_joint_of_link, prev.state + delta, var_prior.cwiseSqrt());
       Eigen::MatrixXd prev_cov = prev.covariance;
       for (const int s : reanchored) {
         prev_cov(s, s) += std::pow(InitialSigma(s), 2);
@@ -202,9 +203,7 @@ struct JointEstimator::Impl {
         const int s = rover.joint_state_index[std::size_t(w->second)];
         const double measured = m.wheel_angle - rover.joints[std::size_t(w->second)].zero_offset;
         const double branch = measured + 2 * kPi * std::round((x[s] - measured) / (2 * kPi));
-        const double sd_pred = std::sqrt(var_prior[s]);
-        const double sd = std::hypot(sd_pred, m.wheel_angle_sigma);
-        if (sd_pred > 0.2 || std::abs(branch - x[s]) < 3 * sd) {
+        if (CorrectionAgrees(std::sqrt(var_prior[s]), branch - x[s], m.wheel_angle_sigma)) {
           // A re-anchored wheel's previous angle moves with it (the flow ties the two).
           if (std::find(reanchored.begin(), reanchored.end(), s) != reanchored.end())
             x_prev[s] += branch - x[s];

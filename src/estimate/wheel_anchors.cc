@@ -12,32 +12,25 @@ WheelAnchors::WheelAnchors(const kinematics::RoverModel& rover, const JointOptio
       passes_needed_(options.correction_reanchor_passes),
       tolerance_(options.correction_reanchor_tolerance),
       use_correction_(options.use_correction),
-      runs_(std::size_t(rover.num_states())) {
-  for (std::size_t j = 0; j < rover.joints.size(); ++j) {
-    const int child = rover.joint_child_link[j];
-    if (rover.joint_state_index[j] >= 0 && rover.links[std::size_t(child)].wheel &&
-        rover.joints[j].type == kinematics::JointType::kRevolute)
-      wheel_joint_of_link_[child] = int(j);
-  }
-}
+      runs_(std::size_t(rover.num_states())) {}
 
 void WheelAnchors::Reset() { runs_.assign(runs_.size(), {}); }
 
 std::vector<int> WheelAnchors::Update(const measure::FrameMeasurements& frame,
+                                      const std::map<int, int>& wheel_joint_of_link,
                                       const Eigen::VectorXd& predicted,
                                       const Eigen::VectorXd& sd_pred) {
   std::vector<int> out;
   if (passes_needed_ <= 0 || !use_correction_) return out;
   for (const measure::Measurement& m : frame.measurements) {
     if (m.type != MeasurementType::kCorrectionMarker) continue;
-    const auto w = wheel_joint_of_link_.find(m.link);
-    if (w == wheel_joint_of_link_.end()) continue;
+    const auto w = wheel_joint_of_link.find(m.link);
+    if (w == wheel_joint_of_link.end()) continue;
     const int s = rover_.joint_state_index[std::size_t(w->second)];
     Run& d = runs_[std::size_t(s)];
     const double measured = m.wheel_angle - rover_.joints[std::size_t(w->second)].zero_offset;
     const double offset = std::remainder(measured - predicted[s], 2 * kPi);
-    const double sd = std::hypot(sd_pred[s], m.wheel_angle_sigma);
-    if (sd_pred[s] > 0.2 || std::abs(offset) < 3 * sd) {
+    if (CorrectionAgrees(sd_pred[s], offset, m.wheel_angle_sigma)) {
       d = {};
       continue;
     }

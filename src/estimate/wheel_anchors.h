@@ -8,6 +8,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <map>
 #include <vector>
 
@@ -17,6 +18,13 @@
 
 namespace optikin::estimate {
 
+// Whether a correction marker agrees with the prediction: the prediction is not confident
+// (sd_pred > 0.2 rad), or the marker's `correction` to it [rad] lies within 3 sigma of the two.
+// The joint estimator takes such a marker's branch; WheelAnchors counts the others.
+inline bool CorrectionAgrees(double sd_pred, double correction, double marker_sigma) {
+  return sd_pred > 0.2 || std::abs(correction) < 3 * std::hypot(sd_pred, marker_sigma);
+}
+
 class WheelAnchors {
  public:
   // `rover` must outlive it; the options' correction_reanchor_passes (0: never) and
@@ -24,15 +32,16 @@ class WheelAnchors {
   WheelAnchors(const kinematics::RoverModel& rover, const JointOptions& options);
 
   // The wheel states to restart from their marker in this frame, from its correction markers
-  // against the predicted state and its standard deviation per state. A marker agrees when the
-  // prediction is not confident (sd > 0.2 rad) or the marker lies within 3 sigma of it (both
-  // sigmas), which ends its wheel's run of disagreements; one that disagrees in a new pass of
+  // (on the wheel links of `wheel_joint_of_link`: link -> its wheel joint) against the predicted
+  // state and its standard deviation per state. A marker that agrees (CorrectionAgrees) ends
+  // its wheel's run of disagreements; one that disagrees in a new pass of
   // the marker (the wheel predicted half a turn on since the last pass began) continues the run
   // when it implies the same correction as the last pass did, within 3 sigma of the two
   // markers plus the tolerance, and starts a new run otherwise. A run of
   // correction_reanchor_passes passes restarts the wheel (and ends the run).
-  std::vector<int> Update(const measure::FrameMeasurements& frame, const Eigen::VectorXd& predicted,
-                          const Eigen::VectorXd& sd_pred);
+  std::vector<int> Update(const measure::FrameMeasurements& frame,
+                          const std::map<int, int>& wheel_joint_of_link,
+                          const Eigen::VectorXd& predicted, const Eigen::VectorXd& sd_pred);
 
   // Forget every run (the estimator starts afresh).
   void Reset();
@@ -48,7 +57,6 @@ class WheelAnchors {
   int passes_needed_;
   double tolerance_;
   bool use_correction_;
-  std::map<int, int> wheel_joint_of_link_;
   std::vector<Run> runs_;  // per state
 };
 
