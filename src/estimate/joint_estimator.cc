@@ -10,7 +10,10 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <optional>
 
+#include "coarse_search.h"
+#include "optikin/core/error.h"
 #include "optikin/estimate/costs.h"
 #include "wheel_anchors.h"
 
@@ -52,7 +55,7 @@ Eigen::MatrixXd SqrtInformation(const Eigen::MatrixXd& P) {
 struct JointEstimator::Impl {
   const kinematics::RoverModel& rover;
   JointOptions opt;
-  SequentialEstimator seq;
+  std::optional<SequentialEstimator> seq;  // to start: absent when it cannot place the rover
   int n;
   std::vector<Kind> kind;
   std::vector<int> joint_of_state;
@@ -70,7 +73,13 @@ struct JointEstimator::Impl {
   WheelAnchors anchors;  // which wheels to restart from their correction marker
 
   Impl(const kinematics::RoverModel& r, const JointOptions& o)
-      : rover(r), opt(o), seq(r), n(r.num_states()), anchors(r, o) {
+      : rover(r), opt(o), n(r.num_states()), anchors(r, o) {
+    try {
+      seq.emplace(r);
+    } catch (const UnsupportedError&) {
+      // Markers the poster's method cannot intersect plane by plane (a steering joint seen only
+      // through knuckles on an axle without markers of its own): start by a coarse search.
+    }
     kind.assign(std::size_t(n), Kind::kAngle);
     joint_of_state.assign(std::size_t(n), -1);
     lower.assign(std::size_t(n), -HUGE_VAL);
@@ -114,6 +123,27 @@ struct JointEstimator::Impl {
       (*x)[s] = std::clamp((*x)[s], lower[std::size_t(s)], upper[std::size_t(s)]);
   }
 
+  // At a start, the angles the sequential geometry did not place (`placed` false) that this
+  // frame's marker links move: searched for (coarse_search.h) with the wheels held.
+  void CoarseStart(ceres::Problem* problem,
+                   const std::map<int, std::vector<PointObservation>>& points,
+                   const std::vector<bool>& placed, Eigen::VectorXd* x) const {
+    KinematicsJacobian kin(rover);
+    std::vector<int> todo, wheels;
+    for (const auto& link_points : points)
+      for (const int s : kin.link_states(link_points.first)) {
+        const int j = joint_of_state[std::size_t(s)];
+        if (!placed[std::size_t(s)] && kind[std::size_t(s)] == Kind::kAngle &&
+            rover.joints[std::size_t(j)].type == JointType::kRevolute &&
+            std::find(todo.begin(), todo.end(), s) == todo.end())
+          todo.push_back(s);
+      }
+    std::sort(todo.begin(), todo.end());
+    for (int s = 0; s < n; ++s)
+      if (kind[std::size_t(s)] == Kind::kWheel) wheels.push_back(s);
+    CoarseSearch(problem, x, todo, wheels, lower, upper);
+  }
+
   StateEstimate Estimate(const measure::FrameMeasurements& frame) {
     StateEstimate out;
     out.timestamp_ns = frame.timestamp_ns;
@@ -130,9 +160,12 @@ struct JointEstimator::Impl {
     // Parameters and the prior.
     Eigen::VectorXd x(n), x_prev(n), var_prior(n), process_sigma = Eigen::VectorXd::Zero(n);
     std::vector<int> reanchored;  // wheel states restarted from their marker (WheelAnchors)
+    std::vector<bool> coarse(std::size_t(n), true);       // false: to search for at a start
+    std::vector<bool> marker_set(std::size_t(n), false);  // a correction marker set its start
     ceres::Problem::Options popts;
     popts.enable_fast_removal = false;
     popts.disable_all_safety_checks = true;  // the blocks are built here, checked by tests
+    popts.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;  // CoarseSearch's, on its stack
     ceres::Problem problem(popts);
     if (start) {
       Eigen::VectorXd mean = Eigen::VectorXd::Zero(n);
@@ -146,9 +179,11 @@ struct JointEstimator::Impl {
           var_prior[s] = carry.covariance(s, s) + std::pow(RateSigma(s) * gap_s, 2);
         }
       }
-      seq.Geometry(frame, &mean);  // the poster's single-frame intersections
+      std::vector<bool> placed(std::size_t(n), false);
+      if (seq) placed = seq->Geometry(frame, &mean);  // the poster's single-frame intersections
       Clamp(&mean);
       x = mean;
+      coarse = placed;
       Eigen::MatrixXd L = Eigen::MatrixXd::Zero(n, n);
       for (int s = 0; s < n; ++s) L(s, s) = 1 / std::sqrt(var_prior[s]);
       problem.AddResidualBlock(new GaussianPriorCost(mean, L), nullptr, x.data());
@@ -208,6 +243,7 @@ struct JointEstimator::Impl {
           if (std::find(reanchored.begin(), reanchored.end(), s) != reanchored.end())
             x_prev[s] += branch - x[s];
           x[s] = branch;
+          marker_set[std::size_t(s)] = true;
         }
       } else {
         continue;
@@ -297,6 +333,15 @@ struct JointEstimator::Impl {
             keep = std::abs(median - predicted) <=
                    std::max(opt.flow_gate_sigmas * process_sigma[s], opt.flow_gate_min);
             if (!keep) ++st.flow_wheels_rejected;
+            // The solve starts the wheel where its tracks put it: tracks many sigma from the
+            // start lie in the flat of their robust loss, and a wheel whose speed is not known
+            // yet (0.6 rad of process sigma a frame) could settle anywhere there.
+            // A correction marker that set the wheel's start this frame keeps it; the previous
+            // angle's start moves instead.
+            if (keep && marker_set[std::size_t(s)])
+              x_prev[s] = x[s] - median;
+            else if (keep)
+              x[s] = std::clamp(x_prev[s] + median, lower[std::size_t(s)], upper[std::size_t(s)]);
           }
         }
         if (!keep) {
@@ -321,6 +366,7 @@ struct JointEstimator::Impl {
             new WheelFlowCost(kin, kin_prev, rover.cam_from_mount, joint, std::move(obs)), nullptr,
             x.data(), x_prev.data());
     }
+    if (start) CoarseStart(&problem, points, coarse, &x);
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
     so.max_num_iterations = opt.max_iterations;

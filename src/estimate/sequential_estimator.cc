@@ -29,12 +29,20 @@ SequentialEstimator::SequentialEstimator(const kinematics::RoverModel& rover,
                                          const SequentialOptions& options)
     : rover_(rover), options_(options) {
   const int n = rover.num_states();
-  // Movable state joints from the mount to each link.
+  // The movable joints from the mount to each link, each with the state that moves it: its own,
+  // or for a mimic (an Ackermann knuckle) the state of the joint it follows.
+  std::vector<int> root_state(rover.joints.size(), -1);
+  for (std::size_t j = 0; j < rover.joints.size(); ++j) {
+    int root = int(j);
+    while (rover.joint_state_index[std::size_t(root)] < 0 &&
+           rover.joint_mimic_source[std::size_t(root)] >= 0)
+      root = rover.joint_mimic_source[std::size_t(root)];
+    if (rover.joints[j].movable()) root_state[j] = rover.joint_state_index[std::size_t(root)];
+  }
   std::vector<std::vector<int>> chain(rover.links.size());
   for (std::size_t j = 0; j < rover.joints.size(); ++j) {
     chain[std::size_t(rover.joint_child_link[j])] = chain[std::size_t(rover.joint_parent_link[j])];
-    if (rover.joint_state_index[j] >= 0)
-      chain[std::size_t(rover.joint_child_link[j])].push_back(int(j));
+    if (root_state[j] >= 0) chain[std::size_t(rover.joint_child_link[j])].push_back(int(j));
   }
   std::vector<bool> placed(std::size_t(n), false);
   KinematicsJacobian kin(rover);
@@ -52,43 +60,67 @@ SequentialEstimator::SequentialEstimator(const kinematics::RoverModel& rover,
                        joint.axis[0] > 0 ? 1.0 : -1.0});
     placed[std::size_t(s)] = true;
   }
+  // The states a link's markers would place, given those placed before.
+  const auto new_states = [&](int l, const std::vector<bool>& before) {
+    std::vector<int> out;
+    for (const int cj : chain[std::size_t(l)]) {
+      const int s = root_state[std::size_t(cj)];
+      if (!before[std::size_t(s)] && std::find(out.begin(), out.end(), s) == out.end())
+        out.push_back(s);
+    }
+    std::sort(out.begin(), out.end());
+    return out;
+  };
+  std::vector<std::vector<bool>> placed_before;  // per stage: what was placed before it
   for (std::size_t j = 0; j < rover.joints.size(); ++j) {
     const int l = rover.joint_child_link[j];
     const kinematics::Link& link = rover.links[std::size_t(l)];
     if (link.tags.empty() && link.colour_markers.empty()) continue;
-    Stage st;
-    st.link = l;
-    st.plane_joint = -1;
-    for (const int cj : chain[std::size_t(l)]) {
-      const int s = rover.joint_state_index[std::size_t(cj)];
-      if (placed[std::size_t(s)]) continue;
-      st.states.push_back(s);
-      if (rover.joints[std::size_t(cj)].type == JointType::kRevolute) {
-        if (st.plane_joint >= 0)
-          throw UnsupportedError("sequential method: the markers of link '" + link.name +
-                                 "' move with two new revolute joints ('" +
-                                 rover.joints[std::size_t(st.plane_joint)].name + "', '" +
-                                 rover.joints[std::size_t(cj)].name + "'), not in one plane");
-        st.plane_joint = cj;
-      }
+    // A link whose markers place the same states as an earlier stage's links joins that stage
+    // (both knuckles of an Ackermann axle, two plates on one axle).
+    int stage = -1;
+    std::vector<int> states;
+    for (std::size_t i = 0; i < stages_.size() && stage < 0; ++i)
+      if (new_states(l, placed_before[i]) == stages_[i].states) stage = int(i);
+    if (stage < 0) {
+      states = new_states(l, placed);
+      if (states.empty()) continue;
+    } else {
+      states = stages_[std::size_t(stage)].states;
     }
-    if (st.states.empty()) continue;
-    if (st.plane_joint < 0)
+    // The link's markers move in the plane normal to the one revolute joint among these.
+    StageLink sl{l, -1};
+    for (const int cj : chain[std::size_t(l)]) {
+      if (!std::binary_search(states.begin(), states.end(), root_state[std::size_t(cj)]) ||
+          rover.joints[std::size_t(cj)].type != JointType::kRevolute)
+        continue;
+      if (sl.plane_joint >= 0)
+        throw UnsupportedError("sequential method: the markers of link '" + link.name +
+                               "' move with two new revolute joints ('" +
+                               rover.joints[std::size_t(sl.plane_joint)].name + "', '" +
+                               rover.joints[std::size_t(cj)].name + "'), not in one plane");
+      sl.plane_joint = cj;
+    }
+    if (sl.plane_joint < 0)
       throw UnsupportedError("sequential method: the markers of link '" + link.name +
                              "' only translate; there is no plane to intersect");
-    const Vec3d a = kin.axis_in_mount(st.plane_joint);
+    const Vec3d a = kin.axis_in_mount(sl.plane_joint);
     for (const int cj : chain[std::size_t(l)]) {
-      const int s = rover.joint_state_index[std::size_t(cj)];
-      if (std::find(st.states.begin(), st.states.end(), s) == st.states.end()) continue;
+      if (!std::binary_search(states.begin(), states.end(), root_state[std::size_t(cj)])) continue;
       if (rover.joints[std::size_t(cj)].type == JointType::kPrismatic &&
           std::abs(kin.axis_in_mount(cj).dot(a)) > 1e-6)
         throw UnsupportedError("sequential method: joint '" + rover.joints[std::size_t(cj)].name +
                                "' moves the markers of link '" + link.name +
                                "' out of the plane of '" +
-                               rover.joints[std::size_t(st.plane_joint)].name + "'");
+                               rover.joints[std::size_t(sl.plane_joint)].name + "'");
     }
-    for (const int s : st.states) placed[std::size_t(s)] = true;
-    stages_.push_back(st);
+    if (stage >= 0) {
+      stages_[std::size_t(stage)].links.push_back(sl);
+      continue;
+    }
+    placed_before.push_back(placed);
+    for (const int s : states) placed[std::size_t(s)] = true;
+    stages_.push_back({{sl}, states});
   }
   for (int s = 0; s < n; ++s)
     if (!placed[std::size_t(s)])
@@ -114,27 +146,31 @@ std::vector<bool> SequentialEstimator::Geometry(const measure::FrameMeasurements
   const Vec3d c = mount_from_cam.t;
   Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor> J(3, n);
   for (const Stage& st : stages_) {
-    // Each ray meets the plane its marker moves in: normal = the stage's revolute axis, through
-    // the marker's position (its offset along the axis does not change with the stage's joints).
-    const Vec3d a = kin.axis_in_mount(st.plane_joint);
+    // Each ray meets the plane its marker moves in: normal = its link's revolute axis of the
+    // stage, through the marker's position (its offset along the axis does not change with the
+    // stage's joints).
     struct Hit {
+      int link;
       Vec3d p_in_link, q_in_mount;
       double w;
     };
     std::vector<Hit> hits;
-    for (const measure::Measurement& m : frame.measurements) {
-      if (m.link != st.link ||
-          (m.type != MeasurementType::kTagCorner && m.type != MeasurementType::kColourMarker))
-        continue;
-      const Vec3d d = mount_from_cam.R * m.obs.bearing;
-      const double cos_plane = a.dot(d);
-      if (std::abs(cos_plane) < options_.min_plane_cos) continue;
-      const double offset = a.dot(kin.mount_from_link(st.link) * m.p_in_link);
-      const double s = (offset - a.dot(c)) / cos_plane;
-      if (!(s > 0)) continue;
-      const double sigma_b = std::sqrt(std::max(0.5 * m.obs.cov_tangent.trace(), 1e-14));
-      const double sigma_q = s * sigma_b / std::abs(cos_plane);
-      hits.push_back({m.p_in_link, c + s * d, 1 / (sigma_q * sigma_q)});
+    for (const StageLink& sl : st.links) {
+      const Vec3d a = kin.axis_in_mount(sl.plane_joint);
+      for (const measure::Measurement& m : frame.measurements) {
+        if (m.link != sl.link ||
+            (m.type != MeasurementType::kTagCorner && m.type != MeasurementType::kColourMarker))
+          continue;
+        const Vec3d d = mount_from_cam.R * m.obs.bearing;
+        const double cos_plane = a.dot(d);
+        if (std::abs(cos_plane) < options_.min_plane_cos) continue;
+        const double offset = a.dot(kin.mount_from_link(sl.link) * m.p_in_link);
+        const double s = (offset - a.dot(c)) / cos_plane;
+        if (!(s > 0)) continue;
+        const double sigma_b = std::sqrt(std::max(0.5 * m.obs.cov_tangent.trace(), 1e-14));
+        const double sigma_q = s * sigma_b / std::abs(cos_plane);
+        hits.push_back({sl.link, m.p_in_link, c + s * d, 1 / (sigma_q * sigma_q)});
+      }
     }
     const int k = int(st.states.size());
     if (int(hits.size()) < (k > 1 ? 2 : 1)) continue;
@@ -147,9 +183,9 @@ std::vector<bool> SequentialEstimator::Geometry(const measure::FrameMeasurements
       Eigen::VectorXd g = Eigen::VectorXd::Zero(k);
       chi2 = 0;
       for (const Hit& h : hits) {
-        const Vec3d p = kin.mount_from_link(st.link) * h.p_in_link;
+        const Vec3d p = kin.mount_from_link(h.link) * h.p_in_link;
         const Vec3d e = p - h.q_in_mount;
-        kin.PointJacobian(st.link, p, J.data());
+        kin.PointJacobian(h.link, p, J.data());
         Eigen::Matrix<double, 3, Eigen::Dynamic> Js(3, k);
         for (int i = 0; i < k; ++i) Js.col(i) = J.col(st.states[std::size_t(i)]);
         H += h.w * Js.transpose() * Js;

@@ -37,7 +37,8 @@ struct JointOptions {
   // other, so the robust loss alone cannot reject them.
   double flow_gate_sigmas = 5.0;
   double flow_gate_min = 0.03;
-  // The prior when starting afresh (around the sequential method's single-frame geometry).
+  // The prior when starting afresh (around the sequential method's single-frame geometry, or
+  // the coarse search's start).
   double initial_angle_sigma = 0.3;    // [rad]
   double initial_length_sigma = 0.03;  // [m]
   double initial_wheel_sigma = kPi;    // [rad]: unknown until a correction marker is seen
@@ -81,7 +82,10 @@ struct JointOptions {
 
 class JointEstimator {
  public:
-  // Throws UnsupportedError when the sequential method (used to start) cannot handle the rover.
+  // Starts from the sequential method's single-frame geometry where it can place the rover, and
+  // searches for what it cannot (a grid per joint, from rest): any marker layout the kinematics
+  // allows, knuckle-only steering included. Throws UnsupportedError for a rover with more state
+  // joints than kMaxStates.
   explicit JointEstimator(const kinematics::RoverModel& rover, const JointOptions& options = {});
   ~JointEstimator();
   JointEstimator(const JointEstimator&) = delete;

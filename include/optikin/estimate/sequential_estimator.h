@@ -1,7 +1,10 @@
 // The CMU poster's method, done as well as it can be done (docs/estimation.md): joints solved
 // one stage at a time by ray-plane intersection. Each marker ray is intersected with the plane
 // its marker moves in; the points of a link then give that link's new joints (an axle's roll and
-// height, then a steering linkage's angle) by a small weighted fit. Wheel rotation comes from the
+// height, then a steering linkage's angle) by a small weighted fit. A steering joint seen only
+// through its Ackermann knuckles is placed the same way: each knuckle's markers meet the plane of
+// its kingpin, and the fit goes through the Ackermann functions (both knuckles in one stage).
+// Wheel rotation comes from the
 // flow tracks projected onto the wheel cylinder in both frames (arc -> angle, robust mean), and a
 // correction marker resets a wheel's angle. Same measurements as the joint method.
 #pragma once
@@ -44,10 +47,14 @@ class SequentialEstimator {
                              Eigen::MatrixXd* cov = nullptr) const;
 
  private:
+  struct StageLink {
+    int link;         // a link whose markers fix the stage
+    int plane_joint;  // the revolute joint whose axis is its markers' plane's normal (a mimic
+                      // for an Ackermann knuckle: its state is the steering joint's)
+  };
   struct Stage {
-    int link;                 // the link whose markers fix the stage
-    int plane_joint;          // the revolute joint whose axis is the plane's normal
-    std::vector<int> states;  // the states the stage solves
+    std::vector<StageLink> links;
+    std::vector<int> states;  // the states the stage solves, ascending
   };
   struct Wheel {
     int joint, link, state;
