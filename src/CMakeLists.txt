@@ -42,7 +42,7 @@ optikin_target_defaults(optikin_io)
 # sim: the synthetic world (renderer, trajectories). libapriltag for the tag family's bit
 # patterns only.
 add_library(optikin_sim STATIC sim/culling.cc sim/renderer.cc sim/scene.cc sim/sensor.cc
-  sim/shading.cc sim/synth.cc sim/texture.cc sim/trajectory.cc)
+  sim/random_world.cc sim/shading.cc sim/synth.cc sim/texture.cc sim/trajectory.cc)
 target_link_libraries(optikin_sim PUBLIC optikin_camera optikin_kinematics optikin_io optikin_measure
                                   PRIVATE apriltag::apriltag apriltag::apriltag-utils Threads::Threads)
 optikin_target_defaults(optikin_sim)

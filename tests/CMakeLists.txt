@@ -62,6 +62,7 @@ optikin_add_test(optikin_replay_test replay/metrics_test.cc replay/pipeline_test
   LIBS nlohmann_json::nlohmann_json)
 
 optikin_add_test(optikin_sim_test sim/renderer_test.cc sim/trajectory_test.cc sim/synth_test.cc
+  sim/random_world_test.cc
   LIBS apriltag::apriltag apriltag::apriltag-utils)
 
 optikin_add_test(optikin_camera_opencv_test

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <random>
@@ -243,7 +244,17 @@ SynthResult Synthesize(const std::string& nominal_rover_file, const SynthOptions
       throw UsageError("--duration must lie in (0, 86400] s");
     topt.duration_s = *o.duration_s;
   }
-  io::RoverSetup nominal = io::ReadRoverSetup(nominal_rover_file);
+  if (o.randomise && !o.true_rover_file.empty())
+    throw UsageError("--randomise draws the rover: it cannot be combined with --true-rover");
+  std::optional<RandomWorld> world;
+  if (o.randomise) world = MakeRandomWorld(*o.randomise, o.render);
+  io::RoverSetup nominal =
+      world ? io::RoverSetup{world->rover, world->camera} : io::ReadRoverSetup(nominal_rover_file);
+  const double fps = world && o.world_fps ? world->fps : o.fps;
+  if (world) {
+    topt.mean_speed = world->mean_speed;
+    topt.wheel_start = world->wheel_start;
+  }
   if (o.width || o.height)
     nominal.camera = ScaleCamera(nominal.camera, o.width.value_or(nominal.camera.width()),
                                  o.height.value_or(nominal.camera.height()));
@@ -275,8 +286,8 @@ SynthResult Synthesize(const std::string& nominal_rover_file, const SynthOptions
   fs::create_directories(out_dir + "/truth");
 
   const Trajectory traj(truth.rover, topt);
-  const int n_frames = int(std::floor(topt.duration_s * o.fps + 1e-9));
-  const double frame_period = 1.0 / o.fps;
+  const int n_frames = int(std::floor(topt.duration_s * fps + 1e-9));
+  const double frame_period = 1.0 / fps;
 
   // Which frames drop, decided up front so the result does not depend on the thread count.
   std::mt19937_64 rng(o.seed * 7919 + 17);
@@ -287,8 +298,8 @@ SynthResult Synthesize(const std::string& nominal_rover_file, const SynthOptions
   std::uniform_real_distribution<double> ph(0, 2 * kPi);
   const double p1 = ph(lrng), p2 = ph(lrng);
 
-  RenderOptions ropt = o.render;
-  ropt.seed = o.seed;
+  RenderOptions ropt = world ? world->render : o.render;
+  ropt.seed = world ? world->render.seed ^ o.seed : o.seed;
   const std::string ext = o.jpeg ? ".jpg" : ".png";
   std::vector<io::CameraFrame> written(static_cast<std::size_t>(n_frames));
   std::atomic<int> next{0}, done{0};
@@ -365,6 +376,16 @@ SynthResult Synthesize(const std::string& nominal_rover_file, const SynthOptions
   io::WriteRover(nominal.rover, out_dir + "/rover.yaml", "camera.yaml");
   WriteCameraFor(truth.camera, out_dir + "/truth/camera.yaml");
   io::WriteRover(truth.rover, out_dir + "/truth/rover.yaml", "camera.yaml");
+  if (world) {
+    std::ofstream f(out_dir + "/truth/world.txt");
+    f << "randomise " << *o.randomise << "\nlayout " << world->layout << "\nfps " << fps
+      << "\nmean_speed_m_s " << world->mean_speed << "\nresponse "
+      << camera::ResponseName(world->camera.response()) << "\ncamera " << world->camera.width()
+      << "x" << world->camera.height() << "\nsun_elevation_deg "
+      << RadToDeg(std::asin(std::clamp(world->render.sun_in_mount[2], -1.0, 1.0))) << "\nnoise_dn "
+      << world->render.noise_sigma << "\n";
+    if (!f) throw IoError(out_dir + "/truth/world.txt: cannot write");
+  }
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }

@@ -132,6 +132,11 @@ Trajectory::Trajectory(const kinematics::RoverModel& rover, const TrajectoryOpti
   states_.assign(std::size_t(n) * std::size_t(num_states_), 0.0);
   grounds_.assign(std::size_t(n), GroundPose{});
   std::vector<double> q(std::size_t(num_states_), 0.0);
+  for (const auto& [name, angle] : o.wheel_start) {
+    const int s = rover.StateIndex(name);
+    if (s < 0) throw UsageError("trajectory: no wheel state '" + name + "' to start");
+    q[std::size_t(s)] = angle;
+  }
   std::vector<kinematics::Rigid3d> poses;
   GroundPose g;
   for (int k = 0; k < n; ++k) {

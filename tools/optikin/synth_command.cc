@@ -24,6 +24,8 @@ struct SynthArgs {
   double steer_deg = 0, roll_deg = 0;
   bool perturb_given = false, no_perturb = false, no_shadows = false;
   bool duration_given = false, noise_given = false;
+  std::uint64_t randomise = 0;
+  bool randomise_given = false;
 };
 
 void Progress(int done, int total) {
@@ -39,6 +41,7 @@ void Progress(int done, int total) {
 
 void Run(SynthArgs& a) {
   if (a.duration_given) a.opt.duration_s = a.duration;
+  if (a.randomise_given) a.opt.randomise = a.randomise;
   if (a.width != 0) a.opt.width = a.width;
   if (a.height != 0) a.opt.height = a.height;
   if (a.noise_given) a.opt.render.noise_sigma = a.noise;
@@ -60,9 +63,14 @@ void Run(SynthArgs& a) {
     p.roll_offset_deg = a.roll_deg;
     a.opt.perturbation = p;
   }
-  std::fprintf(stderr, "optikin synth: preset %s, seed %llu, %.3g frames/s -> %s\n",
-               a.opt.preset.c_str(), static_cast<unsigned long long>(a.opt.seed), a.opt.fps,
-               a.out.c_str());
+  if (a.opt.randomise)
+    std::fprintf(stderr, "optikin synth: preset %s, seed %llu, random world %llu -> %s\n",
+                 a.opt.preset.c_str(), static_cast<unsigned long long>(a.opt.seed),
+                 static_cast<unsigned long long>(*a.opt.randomise), a.out.c_str());
+  else
+    std::fprintf(stderr, "optikin synth: preset %s, seed %llu, %.3g frames/s -> %s\n",
+                 a.opt.preset.c_str(), static_cast<unsigned long long>(a.opt.seed), a.opt.fps,
+                 a.out.c_str());
   const sim::SynthResult r = sim::Synthesize(a.rover, a.opt, a.out, Progress);
   std::printf("wrote %d frames (%d dropped) to %s in %.1f s (%.1f frames/s)\n", r.frames_written,
               r.frames_dropped, a.out.c_str(), r.seconds,
@@ -79,7 +87,14 @@ void RegisterSynthCommand(CLI::App& app) {
   c->add_option("--out", a->out, "Output log folder (new or empty)")->required();
   c->add_option("--seed", a->opt.seed, "Random seed (trajectory, textures, noise)")
       ->capture_default_str();
-  c->add_option("--fps", a->opt.fps, "Frames per second")->capture_default_str();
+  c->add_option("--fps", a->opt.fps, "Frames per second (with --randomise: the world's)")
+      ->capture_default_str()
+      ->each([a](const std::string&) { a->opt.world_fps = false; });
+  c->add_option("--randomise", a->randomise,
+                "Draw a world from this seed instead of --rover: rover, marker layout, wheels, "
+                "camera, light, noise, speed, wheel start angles and frame rate "
+                "(docs/synthetic-world.md); the preset's drive")
+      ->each([a](const std::string&) { a->randomise_given = true; });
   c->add_option("--duration", a->duration, "Duration [s] (default: the preset's)")
       ->each([a](const std::string&) { a->duration_given = true; });
   c->add_option("--width", a->width, "Image width [px] (camera rescaled)");

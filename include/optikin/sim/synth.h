@@ -10,6 +10,7 @@
 
 #include "optikin/camera/response.h"
 #include "optikin/io/rover_io.h"
+#include "optikin/sim/random_world.h"
 #include "optikin/sim/renderer.h"
 #include "optikin/sim/trajectory.h"
 
@@ -48,6 +49,11 @@ struct SynthOptions {
   // The camera's response: rendered with, and written to the log's camera files (default: the
   // camera file's own, gamma 2.2 when it says none).
   std::optional<camera::Response> response;
+  // A world drawn from this seed instead of the rover file (sim/random_world.h): its rover,
+  // camera, light, noise, speed, wheel start angles and frame rate; the preset's drive. The
+  // perturbation, response, size and duration options still apply.
+  std::optional<std::uint64_t> randomise;
+  bool world_fps = true;  // with randomise: the world's frame rate (false: `fps`)
   int threads = 2;
 };
 

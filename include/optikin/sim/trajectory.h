@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,7 @@ struct TrajectoryOptions {
   double mean_speed = 0.2;          // [m/s] typical driving speed
   double roughness = 1.0;           // scales roll and height motion (0: flat ground)
   bool excite_all = false;          // calibration manoeuvre: sweep every joint through its range
+  std::map<std::string, double> wheel_start;  // [rad] wheel angles at t = 0, by state name
   std::uint64_t seed = 1;
 };
 
