@@ -1,0 +1,140 @@
+#!/usr/bin/env python3
+"""Benchmark over randomised worlds (docs/synthetic-world.md, "Randomised worlds").
+
+Renders N drives with `optikin synth --randomise SEED`, estimates each with both methods as a
+user would (`optikin estimate LOG`: only the log's rover and camera files), and prints per seed
+and over all: frames estimated, MAE per joint, share of frames within 2 sigma, the largest wheel
+drift and whole wheel turns lost, against issue 25's targets (which hold for the worst seed).
+
+  python3 tools/bench/worlds_bench.py [--optikin build/optikin] [--seeds 1-20] [--duration 40]
+                                      [--preset short] [--work /tmp/optikin_worlds] [--json F]
+
+Logs already rendered under --work are reused (delete the folder to re-render).
+"""
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+
+JOINT_KIND = {"roll": ("deg", 0.03), "steer": ("deg", 0.1), "height": ("mm", 0.1),
+              "wheel": ("deg", 0.5)}
+
+
+def kind_of(name):
+    for k in JOINT_KIND:
+        if k in name:
+            return k
+    return "wheel"
+
+
+def scaled(kind, value):
+    return value * 1000 if JOINT_KIND[kind][0] == "mm" else math.degrees(value)
+
+
+def parse_seeds(text):
+    out = []
+    for part in text.split(","):
+        if "-" in part:
+            a, b = part.split("-")
+            out.extend(range(int(a), int(b) + 1))
+        else:
+            out.append(int(part))
+    return out
+
+
+def run(cmd, log):
+    with open(log, "w") as f:
+        r = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT)
+    if r.returncode != 0:
+        sys.exit(f"worlds_bench: {' '.join(cmd)} failed ({r.returncode}); see {log}")
+
+
+def world(args, seed):
+    log = os.path.join(args.work, f"world_{seed}")
+    est = log + "_estimate"
+    if not os.path.exists(os.path.join(log, "truth", "world.txt")):
+        subprocess.run(["rm", "-rf", log, est])
+        run([args.optikin, "synth", "--preset", args.preset, "--duration", str(args.duration),
+             "--randomise", str(seed), "--threads", str(args.threads), "--out", log],
+            log + ".synth.txt")
+    if not os.path.exists(os.path.join(est, "truth_summary.json")):
+        subprocess.run(["rm", "-rf", est])
+        run([args.optikin, "estimate", log, "--method", "both", "--out", est], log + ".est.txt")
+    with open(os.path.join(est, "truth_summary.json")) as f:
+        summary = json.load(f)
+    info = {}
+    with open(os.path.join(log, "truth", "world.txt")) as f:
+        for line in f:
+            k, _, v = line.strip().partition(" ")
+            info[k] = v
+    return summary, info
+
+
+def method_row(m):
+    row = {"estimated": m["frames_estimated"] / max(1, m["frames"]), "joints": {},
+           "turns_lost": 0, "max_drift_rad": 0.0}
+    for name, j in m["joints"].items():
+        k = kind_of(name)
+        row["joints"][name] = {"mae": scaled(k, j["mae"]), "cov": j["coverage_2sigma"], "kind": k}
+    for name, w in m.get("wheels", {}).items():
+        row["max_drift_rad"] = max(row["max_drift_rad"], w["max_drift_rad"])
+        row["turns_lost"] += int(round(w["max_drift_rad"] / (2 * math.pi)))
+    return row
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--optikin", default="build/optikin")
+    p.add_argument("--seeds", default="1-20")
+    p.add_argument("--duration", type=float, default=40)
+    p.add_argument("--preset", default="short")
+    p.add_argument("--threads", type=int, default=os.cpu_count() or 2)
+    p.add_argument("--work", default="/tmp/optikin_worlds")
+    p.add_argument("--json", help="write every figure here")
+    args = p.parse_args()
+    os.makedirs(args.work, exist_ok=True)
+    seeds = parse_seeds(args.seeds)
+    results = {}
+    for seed in seeds:
+        summary, info = world(args, seed)
+        results[seed] = {"world": info,
+                         "methods": {k: method_row(v) for k, v in summary["methods"].items()}}
+        print(f"seed {seed}: {info.get('layout', '')}; {info.get('camera', '')} "
+              f"{info.get('response', '')}, {info.get('fps', '')} frames/s", flush=True)
+    for method in ("joint", "sequential"):
+        rows = [(s, r["methods"][method]) for s, r in results.items() if method in r["methods"]]
+        if not rows:
+            continue
+        names = list(rows[0][1]["joints"].keys())
+        print(f"\n{method}: MAE [deg, mm] / share within 2 sigma, per seed")
+        print("seed  est%  " + " ".join(f"{n[:13]:>13}" for n in names) + "  drift_rad turns")
+        for s, r in rows:
+            cells = " ".join(f"{r['joints'][n]['mae']:6.3f}/{100 * r['joints'][n]['cov']:3.0f}%"
+                             .rjust(13) for n in names)
+            print(f"{s:4d} {100 * r['estimated']:5.1f}  {cells}  {r['max_drift_rad']:9.3f} "
+                  f"{r['turns_lost']:5d}")
+        print("worst seed per joint (MAE; lowest 2 sigma share), against issue 25's targets:")
+        for n in names:
+            k = rows[0][1]["joints"][n]["kind"]
+            unit, target = JOINT_KIND[k]
+            worst = max(rows, key=lambda sr: sr[1]["joints"][n]["mae"])
+            low = min(rows, key=lambda sr: sr[1]["joints"][n]["cov"])
+            mean = sum(r["joints"][n]["mae"] for _, r in rows) / len(rows)
+            ok = worst[1]["joints"][n]["mae"] <= target
+            print(f"  {n:18s} mean {mean:7.3f} {unit}, worst {worst[1]['joints'][n]['mae']:7.3f} "
+                  f"(seed {worst[0]}; target {target} {unit}: {'met' if ok else 'NOT met'}), "
+                  f"2 sigma lowest {100 * low[1]['joints'][n]['cov']:.0f}% (seed {low[0]})")
+        est = min(r["estimated"] for _, r in rows)
+        turns = sum(r["turns_lost"] for _, r in rows)
+        drift = max(r["max_drift_rad"] for _, r in rows)
+        print(f"  frames estimated: lowest {100 * est:.1f}% (target 99%); wheel drift: largest "
+              f"{drift:.3f} rad (target 0.03); whole turns lost: {turns} (target 0)")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(results, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
