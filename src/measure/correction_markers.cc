@@ -44,40 +44,136 @@ bool HalfCrossing(const std::vector<double>& p, int edge, int dir, double* at) {
 
 }  // namespace
 
+bool CorrectionMarkerFinder::MarkerEdges(const Unrolled& u, const cv::Rect& comp, bool along_rows,
+                                         double* centre) {
+  constexpr int kPad = 5;
+  const int n = along_rows ? comp.height : comp.width;
+  const int m0 = along_rows ? comp.x : comp.y, m = along_rows ? comp.width : comp.height;
+  const int a0 = m0 + int(std::ceil(0.2 * m)), a1 = m0 + m - 1 - int(std::ceil(0.2 * m));
+  if (a1 < a0) return false;
+  const int start = (along_rows ? comp.y : comp.x) - kPad;
+  std::vector<double> p(std::size_t(n + 2 * kPad), -1.0);
+  for (int k = 0; k < n + 2 * kPad; ++k) {
+    const int i = start + k;
+    double sum = 0;
+    bool ok = i >= 0 && i < (along_rows ? u.lin.rows : u.lin.cols);
+    for (int a = a0; ok && a <= a1; ++a) {
+      const int r = along_rows ? i : a, c = along_rows ? a : i;
+      ok = u.seen.at<std::uint8_t>(r, c) != 0;
+      sum += u.lin.at<float>(r, c);
+    }
+    if (ok) p[std::size_t(k)] = sum / (a1 - a0 + 1);
+  }
+  double lo = 0, hi = 0;
+  if (!HalfCrossing(p, kPad, +1, &lo) || !HalfCrossing(p, kPad + n - 1, -1, &hi)) return false;
+  *centre = start + 0.5 * (lo + hi);
+  return true;
+}
+
 bool CorrectionMarkerFinder::MarkerCentre(const Unrolled& u, const cv::Rect& comp, double* row,
                                           double* col) {
-  constexpr int kPad = 5;
-  const auto profile = [&](bool along_rows, std::vector<double>* out) {
-    const int n = along_rows ? comp.height : comp.width;
-    const int m0 = along_rows ? comp.x : comp.y, m = along_rows ? comp.width : comp.height;
-    const int a0 = m0 + int(std::ceil(0.2 * m)), a1 = m0 + m - 1 - int(std::ceil(0.2 * m));
-    if (a1 < a0) return false;
-    const int start = (along_rows ? comp.y : comp.x) - kPad;
-    out->assign(std::size_t(n + 2 * kPad), -1.0);
-    for (int k = 0; k < n + 2 * kPad; ++k) {
-      const int i = start + k;
-      double sum = 0;
-      bool ok = i >= 0 && i < (along_rows ? u.lin.rows : u.lin.cols);
-      for (int a = a0; ok && a <= a1; ++a) {
-        const int r = along_rows ? i : a, c = along_rows ? a : i;
-        ok = u.seen.at<std::uint8_t>(r, c) != 0;
-        sum += u.lin.at<float>(r, c);
-      }
-      if (ok) (*out)[std::size_t(k)] = sum / (a1 - a0 + 1);
-    }
-    return true;
-  };
-  std::vector<double> p;
-  double top = 0, bottom = 0, left = 0, right = 0;
-  if (!profile(true, &p) || !HalfCrossing(p, kPad, +1, &top) ||
-      !HalfCrossing(p, kPad + comp.height - 1, -1, &bottom))
-    return false;
-  if (!profile(false, &p) || !HalfCrossing(p, kPad, +1, &left) ||
-      !HalfCrossing(p, kPad + comp.width - 1, -1, &right))
-    return false;
-  *row = comp.y - kPad + 0.5 * (top + bottom);
-  *col = comp.x - kPad + 0.5 * (left + right);
+  double r = 0, c = 0;
+  if (!MarkerEdges(u, comp, true, &r) || !MarkerEdges(u, comp, false, &c)) return false;
+  *row = r;
+  *col = c;
   return true;
+}
+
+bool CorrectionMarkerFinder::FindPatch(const Unrolled& u, double expected, double dphi,
+                                       cv::Rect* comp, double* row, double* col,
+                                       double* area) const {
+  // The bare tread's level per row: the 10th percentile of the row (the marker and its
+  // blurred rim cover up to ~80% of its width), then the median over +-0.1 rad (grousers,
+  // bright rows, fill under half of such a window; the lighting changes fast near the
+  // terminator, so the window stays short).
+  const std::vector<float> base = Treads::RowLevels(u, 0.1, int(0.1 / dphi), false);
+  cv::Mat bright(u.lin.size(), CV_8U, cv::Scalar(0));
+  for (int i = 0; i < u.lin.rows; ++i) {
+    const float level = float(opt_.brightness) * base[std::size_t(i)];
+    if (!(level > 0)) continue;
+    const float* l = u.lin.ptr<float>(i);
+    const std::uint8_t* seen = u.seen.ptr<std::uint8_t>(i);
+    std::uint8_t* out = bright.ptr<std::uint8_t>(i);
+    for (int j = 0; j < u.lin.cols; ++j)
+      if (seen[j] && l[j] > level) out[j] = 255;
+  }
+  // Close small gaps (a lighting terminator or a grouser edge across the marker), then the
+  // connected parts: both only around the bright cells (a closing stays inside their bounding
+  // box; the 5 x 5 element reads 2 cells beyond it).
+  const cv::Rect box = cv::boundingRect(bright);
+  if (box.area() <= 0) return false;
+  const cv::Rect roi = cv::Rect(box.x - 3, box.y - 3, box.width + 6, box.height + 6) &
+                       cv::Rect(0, 0, bright.cols, bright.rows);
+  cv::Mat near = bright(roi);
+  cv::morphologyEx(near, near, cv::MORPH_CLOSE,
+                   cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
+  near &= u.seen(roi);
+  std::vector<int> labels;
+  std::vector<Component> comps;
+  LabelComponents(near.data, near.cols, near.rows, near.step, &labels, &comps);
+  // The marker's size on the grid is known: a component of another size is not all of it
+  // (cut by the arc's edge or by something in front) or not it.
+  const Component* best = nullptr;
+  for (const Component& c : comps) {
+    const double a = c.area;
+    if (a < 0.8 * expected || a > 1.25 * expected + 4) continue;
+    if (!best || c.area > best->area) best = &c;
+  }
+  if (!best) return false;
+  *comp = cv::Rect(roi.x + best->left, roi.y + best->top, best->width, best->height);
+  *row = roi.y + best->cy;
+  *col = roi.x + best->cx;
+  *area = best->area;
+  return true;
+}
+
+bool CorrectionMarkerFinder::FindStripe(const Unrolled& u, double length_rows,
+                                        cv::Rect* comp) const {
+  // The rows' mean level over the seen cells of their middle 60% (-1: a row not all seen).
+  const int rows = u.lin.rows, c0 = int(std::ceil(0.2 * u.lin.cols)),
+            c1 = u.lin.cols - 1 - int(std::ceil(0.2 * u.lin.cols));
+  if (c1 < c0) return false;
+  std::vector<double> p(std::size_t(rows), -1.0);
+  for (int i = 0; i < rows; ++i) {
+    double sum = 0;
+    bool ok = true;
+    for (int j = c0; j <= c1 && ok; ++j) {
+      ok = u.seen.at<std::uint8_t>(i, j) != 0;
+      sum += u.lin.at<float>(i, j);
+    }
+    if (ok) p[std::size_t(i)] = sum / (c1 - c0 + 1);
+  }
+  const auto level = [&](int from, int to) {  // the mean of rows [from, to], -1 if any unseen
+    double sum = 0;
+    for (int k = from; k <= to; ++k) {
+      if (k < 0 || k >= rows || !(p[std::size_t(k)] >= 0)) return -1.0;
+      sum += p[std::size_t(k)];
+    }
+    return sum / (to - from + 1);
+  };
+  // A rise at row a and a fall at row b = a + length (within -20% and +25%), each a step of
+  // the marker's brightness over the tread beside it (3-4 rows out against 2-3 rows in), and
+  // every row between brighter than the tread on both sides.
+  const double k = opt_.brightness;
+  double best_score = 0;
+  const int lo = int(std::floor(0.8 * length_rows)), hi = int(std::ceil(1.25 * length_rows));
+  for (int a = 4; a + lo + 4 < rows; ++a) {
+    const double out_a = level(a - 4, a - 3), in_a = level(a + 2, a + 3);
+    if (!(out_a > 0 && in_a > k * out_a)) continue;
+    for (int b = a + lo; b <= a + hi && b + 4 < rows; ++b) {
+      const double in_b = level(b - 3, b - 2), out_b = level(b + 3, b + 4);
+      if (!(out_b > 0 && in_b > k * out_b)) continue;
+      double inside = HUGE_VAL;
+      for (int i = a + 2; i <= b - 2; ++i) inside = std::min(inside, p[std::size_t(i)]);
+      if (!(inside > std::max(out_a, out_b))) continue;
+      const double score = std::min(in_a / out_a, in_b / out_b);
+      if (score > best_score) {
+        best_score = score;
+        *comp = cv::Rect(c0, a, c1 - c0 + 1, b - a + 1);
+      }
+    }
+  }
+  return best_score > 0;
 }
 
 // True when the marker can be on the seen arc of wheel wi: always while the wheel's flow had
@@ -101,60 +197,42 @@ bool CorrectionMarkerFinder::MarkerCanBeSeen(const Unrolled& u, std::size_t wi, 
 
 void CorrectionMarkerFinder::Find(const std::vector<Unrolled>& unrolled,
                                   const std::vector<Rigid3d>& poses, const double* state,
-                                  const std::vector<bool>& angle_tracked,
-                                  FrameMeasurements* fm) const {
+                                  const std::vector<bool>& angle_tracked, FrameMeasurements* fm) {
+  found_.resize(treads_.wheels().size(), false);
+  unmet_.resize(treads_.wheels().size(), 0);
   for (std::size_t wi = 0; wi < treads_.wheels().size(); ++wi) {
     const TreadWheel& w = treads_.wheels()[wi];
     const Unrolled& u = unrolled[wi];
-    if (w.markers.empty() || !u.valid || !MarkerCanBeSeen(u, wi, state, angle_tracked)) continue;
+    if (w.markers.empty() || !u.valid) continue;
+    const bool everywhere = !found_[wi] || unmet_[wi] >= kUnmetFramesBeforeSearchingAll;
+    if (!everywhere && !MarkerCanBeSeen(u, wi, state, angle_tracked)) continue;
+    // Counted as unmet until a marker of this wheel is measured below.
+    const bool predicted_here = MarkerCanBeSeen(u, wi, state, angle_tracked);
+    if (predicted_here) ++unmet_[wi];
     const auto [dphi, dx] = treads_.Step(wi);
-    // The bare tread's level per row: the 10th percentile of the row (the marker and its
-    // blurred rim cover up to ~80% of its width), then the median over +-0.1 rad (grousers,
-    // bright rows, fill under half of such a window; the lighting changes fast near the
-    // terminator, so the window stays short).
-    const std::vector<float> base = Treads::RowLevels(u, 0.1, int(0.1 / dphi), false);
-    cv::Mat bright(u.lin.size(), CV_8U, cv::Scalar(0));
-    for (int i = 0; i < u.lin.rows; ++i) {
-      const float level = float(opt_.brightness) * base[std::size_t(i)];
-      if (!(level > 0)) continue;
-      const float* l = u.lin.ptr<float>(i);
-      const std::uint8_t* seen = u.seen.ptr<std::uint8_t>(i);
-      std::uint8_t* out = bright.ptr<std::uint8_t>(i);
-      for (int j = 0; j < u.lin.cols; ++j)
-        if (seen[j] && l[j] > level) out[j] = 255;
-    }
-    // Close small gaps (a lighting terminator or a grouser edge across the marker), then the
-    // connected parts: both only around the bright cells (a closing stays inside their bounding
-    // box; the 5 x 5 element reads 2 cells beyond it).
-    const cv::Rect box = cv::boundingRect(bright);
-    if (box.area() <= 0) continue;
-    const cv::Rect roi = cv::Rect(box.x - 3, box.y - 3, box.width + 6, box.height + 6) &
-                         cv::Rect(0, 0, bright.cols, bright.rows);
-    cv::Mat near = bright(roi);
-    cv::morphologyEx(near, near, cv::MORPH_CLOSE,
-                     cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
-    near &= u.seen(roi);
-    std::vector<int> labels;
-    std::vector<Component> comps;
-    LabelComponents(near.data, near.cols, near.rows, near.step, &labels, &comps);
     const kinematics::CorrectionMarker& cm = w.markers.front();
-    // The marker's size on the grid is known: a component of another size is not all of it
-    // (cut by the arc's edge or by something in front) or not it.
-    const double expected = (cm.length / w.cyl.radius / dphi) * (cm.width / dx);
     const Rigid3d T = treads_.CamFromWheelZero(poses, w);
-    const Component* best = nullptr;
-    for (const Component& c : comps) {
-      const double area = c.area;
-      if (area < 0.8 * expected || area > 1.25 * expected + 4) continue;
-      if (!best || c.area > best->area) best = &c;
+    cv::Rect comp;
+    double row = 0, col = 0, area = 0;
+    bool row_from_edges = false, from_edges = false;
+    if (cm.width > 0.8 * w.cyl.width) {
+      // A stripe across (nearly) the whole tread: its leading and trailing edges, its middle
+      // across the tread the wheel's (it has no side edges to read).
+      if (!FindStripe(u, cm.length / w.cyl.radius / dphi, &comp)) continue;
+      row_from_edges = MarkerEdges(u, comp, true, &row);
+      if (!row_from_edges) continue;
+      col = 0.5 * (u.lin.cols - 1);
+      area = comp.area();
+    } else {
+      if (!FindPatch(u, (cm.length / w.cyl.radius / dphi) * (cm.width / dx), dphi, &comp, &row,
+                     &col, &area))
+        continue;
+      // The centre from the marker's four edges, each where the profile across it crosses
+      // halfway between the tread and the marker beside it; the thresholded component's
+      // centroid when an edge is not found (a neighbour too close, the grid's end).
+      row_from_edges = MarkerEdges(u, comp, true, &row);
+      from_edges = MarkerEdges(u, comp, false, &col) && row_from_edges;
     }
-    if (!best) continue;
-    // The centre from the marker's four edges, each where the profile across it crosses
-    // halfway between the tread and the marker beside it; the thresholded component's centroid
-    // when an edge is not found (a neighbour too close, the grid's end).
-    const cv::Rect comp(roi.x + best->left, roi.y + best->top, best->width, best->height);
-    double row = roi.y + best->cy, col = roi.x + best->cx;
-    const bool from_edges = MarkerCentre(u, comp, &row, &col);
     const double phi = treads_.Phi(u, row, wi), x = treads_.X(u, col, wi);
     if (Treads::Facing(T, w, phi, x) < kCorrectionMarkerMinCos) continue;
     Measurement m;
@@ -165,16 +243,18 @@ void CorrectionMarkerFinder::Find(const std::vector<Unrolled>& unrolled,
     m.p_in_link = Treads::TreadPoint(w, cm.angle, 0);
     if (!cam_.Project(Vec3d(T * Treads::TreadPoint(w, phi, x)), &m.pixel)) continue;
     // Centroid noise in cells (about pixels), and the same as an angle.
-    const double area = best->area;
-    const double sigma_cells =
-        from_edges ? kMarkerEdgeSigmaCells : std::max(0.2, 1.2 / std::sqrt(area));
+    const double centroid_sigma = std::max(0.2, 1.2 / std::sqrt(area));
+    const double sigma_cells = from_edges ? kMarkerEdgeSigmaCells : centroid_sigma;
+    const double along_sigma = row_from_edges ? kMarkerEdgeSigmaCells : centroid_sigma;
     if (!FromPixel(cam_, m.pixel, sigma_cells, &m.obs)) continue;
     // The marker (material angle a) is seen at phi = a + sign * theta.
     double theta = std::remainder(treads_.PhiSign(w) * (phi - cm.angle), 2 * kPi);
     if (theta < 0) theta += 2 * kPi;
     m.wheel_angle = theta;
-    m.wheel_angle_sigma = sigma_cells * dphi;
+    m.wheel_angle_sigma = along_sigma * dphi;
     fm->measurements.push_back(m);
+    found_[wi] = true;
+    unmet_[wi] = 0;
   }
 }
 

@@ -22,10 +22,13 @@ class CorrectionMarkerFinder {
   // The markers on this frame's unrolled treads (one per wheel of `treads`), at the link poses
   // (mount frame) and the predicted state. `angle_tracked[wi]`: the wheel's angle is trusted
   // (its flow tracked it in the last frame), so its marker is searched only where that angle
-  // can put it; otherwise (or when `angle_tracked` is shorter) everywhere on the seen arc.
+  // can put it; otherwise (or when `angle_tracked` is shorter) everywhere on the seen arc. A
+  // wheel whose marker has not been found yet is searched everywhere too: its predicted angle
+  // is the estimator's start, anywhere in a turn off. So is one whose marker was predicted on
+  // the arc in kUnmetFramesBeforeSearchingAll frames in a row and not found there.
   void Find(const std::vector<Unrolled>& unrolled, const std::vector<kinematics::Rigid3d>& poses,
-            const double* state, const std::vector<bool>& angle_tracked,
-            FrameMeasurements* fm) const;
+            const double* state, const std::vector<bool>& angle_tracked, FrameMeasurements* fm);
+  static constexpr int kUnmetFramesBeforeSearchingAll = 8;
 
   // A correction marker's centre on the tread grid [cells] from its edges: the mean profile
   // along the rows over the middle 60% of the marker's columns gives the leading and trailing
@@ -35,6 +38,17 @@ class CorrectionMarkerFinder {
   static bool MarkerCentre(const Unrolled& u, const cv::Rect& comp, double* row, double* col);
 
  private:
+  // A patch narrower than the tread: thresholded against the tread's level per row, the
+  // component of the expected area [cells]; its box, centroid and area.
+  bool FindPatch(const Unrolled& u, double expected, double dphi, cv::Rect* comp, double* row,
+                 double* col, double* area) const;
+  // A stripe across (nearly) the whole tread, which is all of its rows (no row level beside
+  // it): a rise and a fall of the rows' mean level by the marker's brightness, its length
+  // apart (in rows); the rows between. Lighting changes along the rows, slowly next to a step.
+  bool FindStripe(const Unrolled& u, double length_rows, cv::Rect* comp) const;
+  // One pair of those edges: along the rows (the leading and trailing edges; `centre` a row) or
+  // along the columns (the sides; a column). False when either edge is not found.
+  static bool MarkerEdges(const Unrolled& u, const cv::Rect& comp, bool along_rows, double* centre);
   bool MarkerCanBeSeen(const Unrolled& u, std::size_t wi, const double* state,
                        const std::vector<bool>& angle_tracked) const;
 
@@ -42,6 +56,8 @@ class CorrectionMarkerFinder {
   const camera::Camera& cam_;
   const CorrectionMarkerOptions opt_;
   const Treads& treads_;
+  std::vector<bool> found_;  // per wheel: its marker was found at least once
+  std::vector<int> unmet_;   // per wheel: frames in a row predicted on the arc, not found
 };
 
 }  // namespace optikin::measure

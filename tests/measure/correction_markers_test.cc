@@ -76,6 +76,77 @@ TEST(CorrectionMarkers, SearchedWhereItsTrackedWheelCanPutIt) {
   EXPECT_TRUE(fl_marker(false, 0.0));
 }
 
+// A marker across the whole tread, longer than the row levels' usual window: every row it
+// covers is all marker, so the bare tread's level comes from a window spanning its length.
+TEST(CorrectionMarkers, AStripeAcrossTheWholeTreadIsFound) {
+  kinematics::RoverModel striped = Rig().rover;
+  for (auto& l : striped.links)
+    for (auto& cm : l.correction_markers) {
+      cm.width = l.wheel->width;
+      cm.length = 0.05;
+    }
+  const sim::Renderer r(striped, Rig().camera, sim::RenderOptions());
+  Measurer meas(striped, Rig().camera);
+  const std::vector<double> q = {0, 0, 0, 0, 0, 0, -0.88, -0.88 + kPi, 0.88, 0.88 + kPi};
+  const FrameMeasurements f = meas.Measure(r.Render(q.data(), {}, {}, 5), 0, q.data());
+  std::map<std::string, const Measurement*> seen;
+  for (const Measurement* m : OfType(f, MeasurementType::kCorrectionMarker)) seen[m->link_name] = m;
+  ASSERT_TRUE(seen.count("wheel_fl"));
+  ASSERT_TRUE(seen.count("wheel_rl"));
+  EXPECT_NEAR(seen["wheel_fl"]->wheel_angle, 2 * kPi - 0.88, 0.004);
+  EXPECT_NEAR(seen["wheel_rl"]->wheel_angle, 0.88, 0.004);
+}
+
+// A tracked wheel whose marker has not been found yet has an angle anywhere in a turn (the
+// estimator's start): its marker is searched everywhere on the arc. So is one whose marker was
+// predicted on the arc frame after frame and never found there (the prediction may be a turn's
+// fraction off). Frames without the marker are rendered from the rover without it (the same
+// tread otherwise, so the flow tracks on).
+TEST(CorrectionMarkers, AWheelWhoseMarkerWasNotFoundIsSearchedEverywhere) {
+  kinematics::RoverModel bare = Rig().rover;
+  for (auto& l : bare.links) l.correction_markers.clear();
+  const sim::Renderer with(Rig().rover, Rig().camera, sim::RenderOptions());
+  const sim::Renderer without(bare, Rig().camera, sim::RenderOptions());
+  const int frames = CorrectionMarkerFinder::kUnmetFramesBeforeSearchingAll + 2;
+  std::vector<std::vector<double>> q(std::size_t(frames), std::vector<double>(10, 0.0));
+  for (int k = 0; k < frames; ++k)
+    for (int w = 6; w < 10; ++w)
+      q[std::size_t(k)][std::size_t(w)] = -0.88 + 0.03 * (k - frames + 1);
+  const auto fl_found = [](const FrameMeasurements& f) {
+    for (const Measurement* m : OfType(f, MeasurementType::kCorrectionMarker))
+      if (m->link_name == "wheel_fl") return true;
+    return false;
+  };
+  const auto off = [&](int k) {
+    std::vector<double> p = q[std::size_t(k)];
+    p[6] += kPi;
+    return p;
+  };
+  {
+    // Never found: tracked, predicted half a turn off, and found.
+    Measurer meas(Rig().rover, Rig().camera);
+    for (int k = 0; k + 1 < frames; ++k)
+      meas.Measure(without.Render(q[std::size_t(k)].data(), {}, {}, std::uint64_t(k)), k,
+                   off(k).data());
+    const int last = frames - 1;
+    EXPECT_TRUE(fl_found(meas.Measure(with.Render(q[std::size_t(last)].data(), {}, {}, 99), last,
+                                      off(last).data())));
+  }
+  {
+    // Found once, then predicted on the arc and not seen for the frames the rule counts: the
+    // next frame predicted half a turn off still finds it.
+    Measurer meas(Rig().rover, Rig().camera);
+    ASSERT_TRUE(fl_found(meas.Measure(with.Render(q[0].data(), {}, {}, 0), 0, q[0].data())));
+    for (int k = 1; k + 1 < frames; ++k)
+      EXPECT_FALSE(
+          fl_found(meas.Measure(without.Render(q[std::size_t(k)].data(), {}, {}, std::uint64_t(k)),
+                                k, q[std::size_t(k)].data())));
+    const int last = frames - 1;
+    EXPECT_TRUE(fl_found(meas.Measure(with.Render(q[std::size_t(last)].data(), {}, {}, 99), last,
+                                      off(last).data())));
+  }
+}
+
 // Over a revolution of the wheels, the marker is reported exactly in the frames where the
 // renderer says all of it is in view and it faces the camera within the detector's limit; frames
 // within 0.04 of that limit's cosine could go either way and are not counted.

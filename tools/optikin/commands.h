@@ -37,6 +37,12 @@ io::Log ReadLogWarning(const std::string& dir);
 io::RoverSetup LoadRoverSetup(const io::Log& log, const std::string& rover_file,
                               const std::string& camera_file);
 
+// The methods to run on `rover`: `methods` less the sequential one when it cannot place the rover
+// and another method is asked for too (a warning on stderr says why); alone, it is refused with
+// the UnsupportedError naming the joint.
+std::vector<std::string> MethodsFor(const kinematics::RoverModel& rover,
+                                    const std::vector<std::string>& methods);
+
 // `optikin replay`, also run by `optikin demo` (docs/replay.md).
 struct ReplayRequest {
   std::string log, out, rover, camera, measurements;

@@ -76,9 +76,11 @@ void Run(const EstimateArgs& a) {
     o.methods.push_back(
         {name, a.out + "/states" + suffix + ".csv", a.out + "/covariance" + suffix + ".jsonl"});
   };
-  if (a.method == "joint" || a.method == "both") add("joint", "");
-  if (a.method == "sequential") add("sequential", "");
-  if (a.method == "both") add("sequential", "_sequential");
+  const std::vector<std::string> methods = MethodsFor(
+      setup.rover, a.method == "both" ? std::vector<std::string>{"joint", "sequential"}
+                                      : std::vector<std::string>{a.method});
+  for (const std::string& m : methods)
+    add(m, m == "sequential" && methods.size() > 1 ? "_sequential" : "");
   o.joint.max_flow_tracks_per_wheel = a.flow_tracks;
   auto uses = [&](const char* what) {
     return std::find(a.use.begin(), a.use.end(), what) != a.use.end();

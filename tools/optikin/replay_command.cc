@@ -18,6 +18,7 @@
 
 #include "commands.h"
 #include "optikin/core/error.h"
+#include "optikin/estimate/sequential_estimator.h"
 #include "optikin/io/camera_io.h"
 #include "optikin/io/files.h"
 #include "optikin/io/log.h"
@@ -193,7 +194,8 @@ ReplaySummary Replay(const ReplayRequest& r) {
   RemoveReplayOutputs(r.out);
 
   replay::RunOptions o;
-  for (const std::string& m : r.methods) {
+  const std::vector<std::string> methods = MethodsFor(setup.rover, r.methods);
+  for (const std::string& m : methods) {
     fs::create_directories(r.out + "/" + m);
     o.methods.push_back(
         {m, r.out + "/" + m + "/states.csv", r.out + "/" + m + "/covariance.jsonl"});
@@ -230,12 +232,12 @@ ReplaySummary Replay(const ReplayRequest& r) {
     report.reference_sigma.push_back(log.reference && it != log.reference_sigma.end() ? it->second
                                                                                       : 0.0);
   }
-  for (std::size_t k = 0; k < r.methods.size(); ++k) {
-    const std::string dir = r.out + "/" + r.methods[k];
+  for (std::size_t k = 0; k < methods.size(); ++k) {
+    const std::string dir = r.out + "/" + methods[k];
     const io::StatesTable states = io::ReadStates(dir + "/states.csv");
     const auto ref = replay::AlignReference(log.reference ? *log.reference : *log.truth, joints,
                                             states.timestamps_ns);
-    replay::MethodMetrics m = replay::Compare(r.methods[k], states, ref, report.reference_sigma,
+    replay::MethodMetrics m = replay::Compare(methods[k], states, ref, report.reference_sigma,
                                               joints, run.methods[k].ms_per_frame);
     replay::WriteErrors(dir + "/errors.csv", states.timestamps_ns, joints, ref, m.errors);
     m.errors.clear();
@@ -243,7 +245,7 @@ ReplaySummary Replay(const ReplayRequest& r) {
     if (log.truth && log.reference) {
       const auto truth = replay::AlignReference(*log.truth, joints, states.timestamps_ns);
       replay::MethodMetrics mt =
-          replay::Compare(r.methods[k], states, truth, {}, joints, run.methods[k].ms_per_frame);
+          replay::Compare(methods[k], states, truth, {}, joints, run.methods[k].ms_per_frame);
       replay::WriteErrors(dir + "/errors_truth.csv", states.timestamps_ns, joints, truth,
                           mt.errors);
       mt.errors.clear();
@@ -334,6 +336,24 @@ io::Log ReadLogWarning(const std::string& dir) {
   for (const std::string& w : log.warnings)
     std::fprintf(stderr, "optikin: warning: %s\n", w.c_str());
   return log;
+}
+
+std::vector<std::string> MethodsFor(const kinematics::RoverModel& rover,
+                                    const std::vector<std::string>& methods) {
+  if (std::find(methods.begin(), methods.end(), "sequential") == methods.end() ||
+      methods.size() < 2)
+    return methods;
+  try {
+    estimate::SequentialEstimator check(rover);
+  } catch (const UnsupportedError& e) {
+    std::fprintf(stderr, "optikin: warning: %s: running without the sequential method\n",
+                 e.what());
+    std::vector<std::string> out;
+    for (const std::string& m : methods)
+      if (m != "sequential") out.push_back(m);
+    return out;
+  }
+  return methods;
 }
 
 io::RoverSetup LoadRoverSetup(const io::Log& log, const std::string& rover_file,
