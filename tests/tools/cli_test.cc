@@ -214,6 +214,26 @@ TEST(Cli, EstimateWritesOneRowPerFrameForBothMethods) {
   EXPECT_EQ(r.code, 2) << r.out;
 }
 
+// A randomised world whose front axle shows its roll, height and steering only through tags on
+// its knuckles (seed 4): the sequential method cannot place it, so `--method both` runs the joint
+// method alone and says why; `--method sequential` refuses it, naming the knuckle.
+TEST(Cli, EstimateOfARoverTheSequentialMethodCannotPlaceRunsTheJointMethod) {
+  const RenderedLog rendered(
+      "knuckles", "--preset short --duration 0.6 --randomise 4 --width 480 --height 360");
+  ASSERT_EQ(rendered.synth.code, 0) << rendered.synth.out;
+  Result r = RunOptikin("estimate " + rendered.log.string() + " --out " + rendered.out.string() +
+                        " --method both");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("running without the sequential method"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("wheel_fl_knuckle"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(rendered.out / "states.csv"));
+  EXPECT_FALSE(std::filesystem::exists(rendered.out / "states_sequential.csv"));
+  r = RunOptikin("estimate " + rendered.log.string() + " --out " + rendered.out.string() +
+                 " --method sequential");
+  EXPECT_EQ(r.code, 4) << r.out;
+  EXPECT_NE(r.out.find("wheel_fl_knuckle"), std::string::npos) << r.out;
+}
+
 TEST(Cli, ErrorsHaveDocumentedExitCodes) {
   Result r = RunOptikin("camera info /nonexistent.yaml");
   EXPECT_EQ(r.code, 5) << r.out;  // io
