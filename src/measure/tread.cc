@@ -78,9 +78,93 @@ double Treads::PhiSign(const TreadWheel& w) const {
 std::vector<Unrolled> Treads::UnrollAll(const cv::Mat& rgb,
                                         const std::vector<Rigid3d>& poses) const {
   std::vector<Unrolled> out(wheels_.size());
-  for (std::size_t wi = 0; wi < wheels_.size(); ++wi)
-    out[wi] = Unroll(rgb, CamFromWheelZero(poses, wheels_[wi]), wi);
+  const std::vector<Occluder> occluders = Occluders(rover_, poses);
+  for (std::size_t wi = 0; wi < wheels_.size(); ++wi) {
+    const Rigid3d cam_from_zero = CamFromWheelZero(poses, wheels_[wi]);
+    out[wi] = Unroll(rgb, cam_from_zero, wi);
+    HideOccluded(occluders, cam_from_zero, wi, &out[wi]);
+  }
   return out;
+}
+
+void Treads::HideOccluded(const std::vector<Occluder>& occluders, const Rigid3d& cam_from_zero,
+                          std::size_t wi, Unrolled* u) const {
+  if (!u->valid || u->seen_r1 < u->seen_r0) return;
+  const TreadWheel& w = wheels_[wi];
+  // Only parts whose cone of view (from the camera, about their centre, through their
+  // corners) meets the wheel's (through the corners of its cylinder's box), and nearer than it.
+  const Rigid3d zero_from_cam = cam_from_zero.Inverse();
+  const auto cone = [](const Rigid3d& cam_from_box, const Vec3d& half, Vec3d* axis) {
+    *axis = cam_from_box.t.normalized();
+    double cos_min = 1;
+    for (int k = 0; k < 8; ++k) {
+      const Vec3d corner((k & 1 ? 1 : -1) * half[0], (k & 2 ? 1 : -1) * half[1],
+                         (k & 4 ? 1 : -1) * half[2]);
+      cos_min = std::min(cos_min, axis->dot((cam_from_box * corner).normalized()));
+    }
+    return std::acos(std::clamp(cos_min, -1.0, 1.0));
+  };
+  Vec3d wheel_axis;
+  const Vec3d wheel_half(0.5 * w.cyl.width, w.cyl.radius, w.cyl.radius);
+  const double wheel_cone = cone(cam_from_zero, wheel_half, &wheel_axis);
+  const double wheel_far = cam_from_zero.t.norm() + wheel_half.norm();
+  std::vector<Occluder> near;
+  for (const Occluder& oc : occluders) {
+    if (oc.link == w.link) continue;
+    const Rigid3d cam_from_occ = oc.from_cam.Inverse();
+    Vec3d axis;
+    const double occ_cone = cone(cam_from_occ, oc.half, &axis);
+    const double between = std::acos(std::clamp(axis.dot(wheel_axis), -1.0, 1.0));
+    if (!(between < occ_cone + wheel_cone) || !(cam_from_occ.t.norm() - oc.half.norm() < wheel_far))
+      continue;
+    // A part all inside the tread's (infinite) cylinder, an axle beam at the hub, cannot hide
+    // it: the line from the camera to a tread point facing it stays outside the cylinder.
+    const Rigid3d zero_from_occ = zero_from_cam * cam_from_occ;
+    bool inside = true;
+    for (int k = 0; k < 8 && inside; ++k) {
+      const Vec3d corner((k & 1 ? 1 : -1) * oc.half[0], (k & 2 ? 1 : -1) * oc.half[1],
+                         (k & 4 ? 1 : -1) * oc.half[2]);
+      const Vec3d q = zero_from_occ * corner;
+      inside = q[1] * q[1] + q[2] * q[2] < w.cyl.radius * w.cyl.radius;
+    }
+    if (!inside) near.push_back(oc);
+  }
+  // A first pass on every 6th row and column (6 cells are 6 px; a part narrower than that in
+  // the image may slip through it, and then hides the tread as before) keeps only the parts
+  // that hide some of it.
+  std::vector<Occluder> hiding;
+  for (const Occluder& oc : near) {
+    const std::vector<Occluder> one = {oc};
+    bool hides = false;
+    for (int i = u->seen_r0; i <= u->seen_r1 && !hides; i += 6) {
+      const double phi = Phi(*u, i, wi);
+      for (int j = 0; j < u->seen.cols && !hides; j += 6)
+        hides = u->seen.at<std::uint8_t>(i, j) != 0 &&
+                Occluded(one, cam_from_zero * TreadPoint(w, phi, X(*u, j, wi)), w.link);
+    }
+    if (hides) hiding.push_back(oc);
+  }
+  if (hiding.empty()) return;
+  near = std::move(hiding);
+  // Every other row and column tested, each result standing for its 2 x 2 block.
+  for (int i = u->seen_r0; i <= u->seen_r1; i += 2) {
+    const double phi = Phi(*u, i + 0.5, wi);
+    for (int j = 0; j < u->seen.cols; j += 2) {
+      bool any = false;
+      for (int di = 0; di < 2 && i + di <= u->seen_r1; ++di)
+        for (int dj = 0; dj < 2 && j + dj < u->seen.cols; ++dj)
+          any = any || u->seen.at<std::uint8_t>(i + di, j + dj) != 0;
+      if (!any) continue;
+      const Vec3d p = cam_from_zero * TreadPoint(w, phi, X(*u, j + 0.5, wi));
+      if (!Occluded(near, p, w.link)) continue;
+      for (int di = 0; di < 2 && i + di <= u->seen_r1; ++di)
+        for (int dj = 0; dj < 2 && j + dj < u->seen.cols; ++dj) {
+          u->seen.at<std::uint8_t>(i + di, j + dj) = 0;
+          u->lin.at<float>(i + di, j + dj) = 0;
+          if (!u->img.empty()) u->img.at<std::uint8_t>(i + di, j + dj) = 0;
+        }
+    }
+  }
 }
 
 Unrolled Treads::Unroll(const cv::Mat& rgb, const Rigid3d& cam_from_zero, std::size_t wi) const {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "common.h"
+#include "occlusion.h"
 #include "optikin/measure/options.h"
 
 namespace optikin::measure {
@@ -78,6 +79,13 @@ class Treads {
   static std::vector<float> RowLevels(const Unrolled& u, double quantile, int half, bool mean);
 
  private:
+  // Cells of the unrolled tread behind another part of the rover (a tag or box of any other
+  // link, occlusion.h) are not seen: the flow would track the part, which does not turn with
+  // the wheel, and a correction marker's area would be cut. Only parts whose bounding sphere
+  // can cover the wheel's, not all inside its cylinder, and that hide some of a sparse sample
+  // of it are tested, on every other row and column (each for its 2 x 2 block).
+  void HideOccluded(const std::vector<Occluder>& occluders,
+                    const kinematics::Rigid3d& cam_from_zero, std::size_t wi, Unrolled* u) const;
   Unrolled Unroll(const cv::Mat& rgb, const kinematics::Rigid3d& cam_from_zero,
                   std::size_t wi) const;
 
