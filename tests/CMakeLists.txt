@@ -32,7 +32,7 @@ optikin_add_test(optikin_camera_test
 set_source_files_properties(camera/camera_models_test.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
 optikin_add_test(optikin_estimate_test estimate/estimate_test.cc estimate/wheel_anchors_test.cc
-  estimate/marker_layouts_test.cc
+  estimate/marker_layouts_test.cc estimate/consistency_test.cc
   calibrate/calibrator_test.cc)
 set_source_files_properties(calibrate/calibrator_test.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 

@@ -7,6 +7,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -456,7 +457,12 @@ struct JointEstimator::Impl {
         return block == x.data() ? 0 : block == &polar_bias ? m - 1 : n;
       };
       auto size_of = [&](const double* block) { return block == &polar_bias ? 1 : n; };
-      Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m, m);
+      // Per group (0: the other blocks, priors and process; 1: marker points; 2: flow) its
+      // J^T J, its residuals' sum of squares and their count, for the consistency check below.
+      std::array<Eigen::MatrixXd, 3> Hg;
+      for (Eigen::MatrixXd& h : Hg) h = Eigen::MatrixXd::Zero(m, m);
+      std::array<double, 3> chi2 = {0, 0, 0};
+      std::array<int, 3> count = {0, 0, 0};
       std::vector<ceres::ResidualBlockId> ids;
       problem.GetResidualBlocks(&ids);
       bool evaluated = true;
@@ -479,6 +485,12 @@ struct JointEstimator::Impl {
           evaluated = false;
           break;
         }
+        const int g = dynamic_cast<const LinkBearingsCost*>(f) ? 1
+                      : dynamic_cast<const WheelFlowCost*>(f)  ? 2
+                                                               : 0;
+        Eigen::MatrixXd& H = Hg[std::size_t(g)];
+        for (const double r : res) chi2[std::size_t(g)] += r * r;
+        count[std::size_t(g)] += nr;
         for (std::size_t b = 0; b < blocks.size(); ++b) {
           const Eigen::Map<
               const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
@@ -494,7 +506,21 @@ struct JointEstimator::Impl {
           }
         }
       }
+      Eigen::MatrixXd H = Hg[0];
       if (evaluated) {
+        // The consistency check: a group whose residuals' chi-square per degree of freedom lies
+        // beyond what chance allows (3 sigma of a chi-square's spread) has its information
+        // divided by that ratio, so the covariance is what the misfit supports (a noise model
+        // too hopeful for these images, a part of the model the images do not follow).
+        for (int g = 1; g < 3; ++g) {
+          const double dof = std::max(1, count[std::size_t(g)] - n);
+          double factor = 1;
+          if (opt.chi2_inflation && count[std::size_t(g)] > 0 &&
+              chi2[std::size_t(g)] > dof + 3 * std::sqrt(2 * dof))
+            factor = chi2[std::size_t(g)] / dof;
+          (g == 1 ? st.variance_factor_points : st.variance_factor_flow) = factor;
+          H += Hg[std::size_t(g)] / factor;
+        }
         // Cholesky when it is clearly positive definite (its pivots within 1e7 of each other,
         // i.e. a condition number under ~1e14); otherwise the eigen-decomposition decides.
         Eigen::LLT<Eigen::MatrixXd> llt(H);

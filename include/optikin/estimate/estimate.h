@@ -30,6 +30,10 @@ struct FrameStatus {
   // Wheels whose angle was re-anchored on their correction marker in this frame, after it had
   // disagreed with the estimate pass after pass (JointOptions::correction_reanchor_passes).
   int wheels_reanchored = 0;
+  // The consistency check (JointOptions::chi2_inflation): what the marker points' and the
+  // flow's information was divided by, their chi-square per degree of freedom when beyond
+  // chance; 1 when within it.
+  double variance_factor_points = 1, variance_factor_flow = 1;
   std::string message;  // why there is no estimate, or what went wrong; empty when all is well
 };
 

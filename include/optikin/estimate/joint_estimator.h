@@ -76,6 +76,11 @@ struct JointOptions {
   // Compute the covariance with ceres::Covariance (DENSE_SVD) every frame instead of inverting
   // J^T J directly (the same matrix; ~10x slower, kept for cross-checks).
   bool covariance_with_ceres = false;
+  // Per frame, the marker points' and the flow's residuals are checked against their noise
+  // models: a group whose chi-square per degree of freedom lies beyond chance (3 sigma of its
+  // spread) has its information divided by that ratio (FrameStatus::variance_factor_*), so a
+  // noise model too hopeful for these images does not report a sigma the data do not support.
+  bool chi2_inflation = true;
   // A solve whose final cost per residual exceeds this is taken as diverged.
   double max_cost_per_residual = 100;
 };

@@ -1,0 +1,97 @@
+// The per-frame consistency check (JointOptions::chi2_inflation): marker points whose stated
+// noise is three times too small (a noise model too hopeful for the images) give a covariance
+// nine times too small without it; with it, the frame's chi-square divides their information and
+// the estimate lands inside its covariance again. Data as noisy as stated are left alone.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <string>
+
+#include "estimate/projected.h"
+#include "optikin/estimate/joint_estimator.h"
+#include "optikin/io/rover_io.h"
+
+namespace optikin::estimate {
+namespace {
+
+const io::RoverSetup& ConsistencyRig() {
+  static const io::RoverSetup s =
+      io::ReadRoverSetup(std::string(OPTIKIN_SOURCE_DIR) + "/calib/rover.yaml");
+  return s;
+}
+
+struct Consistency {
+  double nees_per_dof = 0;  // over the axles' and steering's states
+  double mean_factor = 0;   // the points' variance factor, per frame
+};
+
+// `stated_scale`: the marker points' stated sigma over their true one.
+Consistency RunChecked(double stated_scale, bool inflation) {
+  const kinematics::RoverModel& rover = ConsistencyRig().rover;
+  const std::vector<int> states = {
+      rover.StateIndex("front_axle_roll"), rover.StateIndex("front_axle_height"),
+      rover.StateIndex("rear_axle_roll"),  rover.StateIndex("rear_axle_height"),
+      rover.StateIndex("front_steer"),     rover.StateIndex("rear_steer")};
+  testing_projected::ProjectOptions po;
+  po.sigma_px = 0.3;
+  po.correction_sigma_px = 0.5;
+  po.flow_sigma_px = 0.3;
+  JointOptions jo;
+  jo.chi2_inflation = inflation;
+  Consistency c;
+  int samples = 0;
+  constexpr TimestampNs kStep = 100'000'000;
+  for (int seed = 0; seed < 8; ++seed) {
+    JointEstimator est(rover, jo);
+    std::mt19937_64 rng(700 + std::uint64_t(seed));
+    std::vector<double> prev;
+    for (int k = 0; k < 15; ++k) {
+      const std::vector<double> x = testing_projected::StateAt(0.1 * k);
+      measure::FrameMeasurements f =
+          testing_projected::Project(rover, ConsistencyRig().camera, x, k > 0 ? &prev : nullptr,
+                                     k * kStep, (k - 1) * kStep, po, rng);
+      for (measure::Measurement& m : f.measurements)
+        if (m.type != measure::MeasurementType::kFlow)
+          m.obs.cov_tangent *= stated_scale * stated_scale;
+      const StateEstimate e = est.Estimate(f);
+      prev = x;
+      EXPECT_TRUE(e.status.estimated);
+      if (k < 3) continue;  // the start's prior
+      Eigen::VectorXd err(states.size());
+      Eigen::MatrixXd cov(states.size(), states.size());
+      for (std::size_t i = 0; i < states.size(); ++i) {
+        err[int(i)] = e.state[states[i]] - x[std::size_t(states[i])];
+        for (std::size_t j = 0; j < states.size(); ++j)
+          cov(int(i), int(j)) = e.covariance(states[i], states[j]);
+      }
+      c.nees_per_dof += err.dot(cov.ldlt().solve(err)) / double(states.size());
+      c.mean_factor += e.status.variance_factor_points;
+      ++samples;
+    }
+  }
+  c.nees_per_dof /= samples;
+  c.mean_factor /= samples;
+  return c;
+}
+
+TEST(Consistency, AFrameWhoseResidualsExceedTheirNoiseModelWidensItsCovariance) {
+  const Consistency hopeful = RunChecked(1.0 / 3, false), checked = RunChecked(1.0 / 3, true);
+  std::printf(
+      "stated sigma a third of the true: NEES/dof %.2f unchecked, %.2f checked (factor %.1f)\n",
+      hopeful.nees_per_dof, checked.nees_per_dof, checked.mean_factor);
+  EXPECT_GT(hopeful.nees_per_dof, 4.0);
+  EXPECT_LT(checked.nees_per_dof, 2.0);
+  EXPECT_GT(checked.mean_factor, 4.0);
+}
+
+TEST(Consistency, DataAsNoisyAsStatedAreLeftAlone) {
+  const Consistency c = RunChecked(1.0, true);
+  std::printf("stated sigma right: NEES/dof %.2f, mean factor %.3f\n", c.nees_per_dof,
+              c.mean_factor);
+  EXPECT_LT(c.mean_factor, 1.05);
+  EXPECT_NEAR(c.nees_per_dof, 1.0, 0.5);
+}
+
+}  // namespace
+}  // namespace optikin::estimate
