@@ -32,9 +32,11 @@ optikin_add_test(optikin_camera_test
 set_source_files_properties(camera/camera_models_test.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
 optikin_add_test(optikin_estimate_test estimate/estimate_test.cc estimate/wheel_anchors_test.cc
-  estimate/marker_layouts_test.cc estimate/consistency_test.cc
+  estimate/marker_layouts_test.cc estimate/consistency_test.cc estimate/wheel_consensus_test.cc
   calibrate/calibrator_test.cc)
 set_source_files_properties(calibrate/calibrator_test.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+# (wheel_consensus_test tests a header of the estimator's own, src/estimate/wheel_consensus.h)
+target_include_directories(optikin_estimate_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
 optikin_add_test(optikin_cli_test tools/cli_test.cc LIBS nlohmann_json::nlohmann_json)
 add_dependencies(optikin_cli_test optikin_cli)

@@ -17,6 +17,7 @@
 #include "optikin/core/error.h"
 #include "optikin/estimate/costs.h"
 #include "wheel_anchors.h"
+#include "wheel_consensus.h"
 
 namespace optikin::estimate {
 
@@ -160,7 +161,9 @@ struct JointEstimator::Impl {
 
     // Parameters and the prior.
     Eigen::VectorXd x(n), x_prev(n), var_prior(n), process_sigma = Eigen::VectorXd::Zero(n);
-    std::vector<int> reanchored;  // wheel states restarted from their marker (WheelAnchors)
+    std::vector<int> reanchored;   // wheel states restarted from their marker (WheelAnchors)
+    Eigen::VectorXd delta, sigma;  // the process: predicted motion and its sd, per state
+    std::vector<int> by_others;    // wheels whose motion the other wheels set (their flow locked)
     std::vector<bool> coarse(std::size_t(n), true);       // false: to search for at a start
     std::vector<bool> marker_set(std::size_t(n), false);  // a correction marker set its start
     ceres::Problem::Options popts;
@@ -190,7 +193,8 @@ struct JointEstimator::Impl {
       problem.AddResidualBlock(new GaussianPriorCost(mean, L), nullptr, x.data());
     } else {
       x_prev = prev.state;
-      Eigen::VectorXd delta = velocity * dt, sigma(n);
+      delta = velocity * dt;
+      sigma.resize(n);
       for (int s = 0; s < n; ++s) {
         sigma[s] =
             std::max((velocity_known[std::size_t(s)] ? RateSigma(s) : MaxRate(s)) * dt, 1e-9);
@@ -208,8 +212,7 @@ struct JointEstimator::Impl {
       st.wheels_reanchored = int(reanchored.size());
       problem.AddResidualBlock(new GaussianPriorCost(prev.state, SqrtInformation(prev_cov)),
                                nullptr, x_prev.data());
-      problem.AddResidualBlock(new ProcessCost(delta, sigma), nullptr, x.data(), x_prev.data());
-      process_sigma = sigma;
+      process_sigma = sigma;  // (the process cost is added after the flow: see by_others)
       x = prev.state + delta;
       Clamp(&x);
     }
@@ -301,48 +304,59 @@ struct JointEstimator::Impl {
       }
       KinematicsJacobian at_guess(rover);
       at_guess.Update(x.data());
+      // The rotation each wheel's tracks imply, and the one the other wheels imply for it.
+      std::map<int, std::vector<FlowObservation>> enough;
+      for (const auto& [j, obs] : tracks)
+        if (int(obs.size()) >= opt.min_flow_tracks_per_wheel) enough[j] = obs;
+      const std::map<int, double> implied = ImpliedRotations(rover, at_prev, at_guess, enough);
+      const std::map<int, double> others = ConsensusRotations(rover, at_guess, implied);
       for (auto it = tracks.begin(); it != tracks.end();) {
-        bool keep = int(it->second.size()) >= opt.min_flow_tracks_per_wheel;
+        const int j = it->first, s = rover.joint_state_index[std::size_t(j)];
+        const auto self = implied.find(j);
+        bool keep = self != implied.end();
         if (keep) {
-          // The rotation the tracks imply: each previous ray meets the cylinder at the previous
-          // estimate, this frame's ray at the prediction; the angle between, about the axis.
-          const int j = it->first, l = rover.joint_child_link[std::size_t(j)];
-          const int s = rover.joint_state_index[std::size_t(j)];
-          const double sign = rover.joints[std::size_t(j)].axis[0] > 0 ? 1.0 : -1.0;
-          const Rigid3d cam_from_link_prev = rover.cam_from_mount * at_prev.mount_from_link(l);
-          const Rigid3d joint_from_mount_prev = at_prev.mount_from_joint(j).Inverse();
-          const Rigid3d cam_from_joint = rover.cam_from_mount * at_guess.mount_from_joint(j);
-          std::vector<double> implied;
-          for (const FlowObservation& o : it->second) {
-            Vec3d p_prev, p_now;
-            if (!RayCylinder(cam_from_link_prev, o.bearing_prev, o.radius, &p_prev) ||
-                !RayCylinder(cam_from_joint, o.basis.col(0).cross(o.basis.col(1)), o.radius,
-                             &p_now))
-              continue;
-            const Vec3d q = joint_from_mount_prev * (at_prev.mount_from_link(l) * p_prev);
-            implied.push_back(
-                std::remainder(std::atan2(p_now[2], p_now[1]) - std::atan2(q[2], q[1]), 2 * kPi) /
-                sign);
+          const double median = self->second, predicted = x[s] - x_prev[s];
+          // With the others: within a third of the tread's pattern (a grouser spacing) of the
+          // rotation they imply. Against them: a whole number of spacings off it, within a
+          // fifth of a spacing and a tenth of that rotation (a lock onto the pattern at another
+          // shift; a wheel slipping against the others is neither, and keeps its flow).
+          const auto c = others.find(j);
+          const int grousers =
+              rover.links[std::size_t(rover.joint_child_link[std::size_t(j)])].wheel->grousers;
+          bool agrees = false, against = false;
+          if (c != others.end() && grousers > 0 && opt.wheel_consensus) {
+            const double period = 2 * kPi / grousers, d = median - c->second;
+            const double turns = std::round(d / period);
+            agrees = std::abs(d) <=
+                     std::max(opt.wheel_consensus_period_share * period, opt.flow_gate_min);
+            against = !agrees && turns != 0 &&
+                      std::abs(d - turns * period) <= 0.2 * period + 0.1 * std::abs(c->second);
           }
-          if (implied.empty()) {
-            keep = false;
-          } else {
-            std::nth_element(implied.begin(), implied.begin() + long(implied.size() / 2),
-                             implied.end());
-            const double median = implied[implied.size() / 2];
-            const double predicted = x[s] - x_prev[s];
-            keep = std::abs(median - predicted) <=
-                   std::max(opt.flow_gate_sigmas * process_sigma[s], opt.flow_gate_min);
-            if (!keep) ++st.flow_wheels_rejected;
+          keep = agrees || (!against && std::abs(median - predicted) <=
+                                            std::max(opt.flow_gate_sigmas * process_sigma[s],
+                                                     opt.flow_gate_min));
+          if (!keep) ++st.flow_wheels_rejected;
+          if (against) {
+            // Its tracks locked onto the tread's pattern at another shift: this frame's motion
+            // is the others', with the sd of a wheel's slip against them.
+            ++st.flow_wheels_against_others;
+            by_others.push_back(s);
+            delta[s] = c->second;
+            sigma[s] = 0.1 * std::abs(c->second) + 0.01;
+            process_sigma[s] = sigma[s];
+            if (marker_set[std::size_t(s)])
+              x_prev[s] = x[s] - c->second;
+            else
+              x[s] = x_prev[s] + c->second;
+          } else if (keep && marker_set[std::size_t(s)]) {
             // The solve starts the wheel where its tracks put it: tracks many sigma from the
             // start lie in the flat of their robust loss, and a wheel whose speed is not known
-            // yet (0.6 rad of process sigma a frame) could settle anywhere there.
-            // A correction marker that set the wheel's start this frame keeps it; the previous
-            // angle's start moves instead.
-            if (keep && marker_set[std::size_t(s)])
-              x_prev[s] = x[s] - median;
-            else if (keep)
-              x[s] = std::clamp(x_prev[s] + median, lower[std::size_t(s)], upper[std::size_t(s)]);
+            // yet (0.6 rad of process sigma a frame) could settle anywhere there. A correction
+            // marker that set the wheel's start this frame keeps it; the previous angle's
+            // start moves instead.
+            x_prev[s] = x[s] - median;
+          } else if (keep) {
+            x[s] = std::clamp(x_prev[s] + median, lower[std::size_t(s)], upper[std::size_t(s)]);
           }
         }
         if (!keep) {
@@ -367,6 +381,8 @@ struct JointEstimator::Impl {
             new WheelFlowCost(kin, kin_prev, rover.cam_from_mount, joint, std::move(obs)), nullptr,
             x.data(), x_prev.data());
     }
+    if (!start)
+      problem.AddResidualBlock(new ProcessCost(delta, sigma), nullptr, x.data(), x_prev.data());
     if (start) CoarseStart(&problem, points, coarse, &x);
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
@@ -601,6 +617,10 @@ struct JointEstimator::Impl {
         // wheel spinning at the largest rate, whose prediction then gated out the true flow.
         const double from = kind[i] == Kind::kWheel ? x_prev[s] : prev.state[s];
         velocity[s] = std::clamp((x[s] - from) / dt, -MaxRate(s), MaxRate(s));
+        velocity_known[i] = true;
+      } else if (std::find(by_others.begin(), by_others.end(), s) != by_others.end()) {
+        // Moved by the others: their speed replaces the one its locked flow taught it.
+        velocity[s] = std::clamp((x[s] - x_prev[s]) / dt, -MaxRate(s), MaxRate(s));
         velocity_known[i] = true;
       }
     }

@@ -27,6 +27,9 @@ struct FrameStatus {
   // Measurements used, by MeasurementType (tag corners, colour, correction markers, flow).
   std::array<int, 4> used = {0, 0, 0, 0};
   int flow_wheels_rejected = 0;  // wheels whose flow disagreed with the prediction (gated out)
+  // Of those, wheels whose flow disagreed with the other wheels' (JointOptions::wheel_consensus):
+  // moved by the others this frame.
+  int flow_wheels_against_others = 0;
   // Wheels whose angle was re-anchored on their correction marker in this frame, after it had
   // disagreed with the estimate pass after pass (JointOptions::correction_reanchor_passes).
   int wheels_reanchored = 0;

@@ -37,6 +37,13 @@ struct JointOptions {
   // other, so the robust loss alone cannot reject them.
   double flow_gate_sigmas = 5.0;
   double flow_gate_min = 0.03;
+  // The wheels against each other (wheel_consensus.h): a wheel's flow a whole number of its
+  // tread's grouser spacings off the rotation the other wheels imply for it (within a fifth of
+  // a spacing and a tenth of that rotation) is a lock onto the pattern at another shift, and
+  // the others move it; a flow within this share of a spacing of theirs is kept whatever the
+  // prediction says (a speed learnt from a lock). Treads without grousers: not checked.
+  bool wheel_consensus = true;
+  double wheel_consensus_period_share = 0.35;
   // The prior when starting afresh (around the sequential method's single-frame geometry, or
   // the coarse search's start).
   double initial_angle_sigma = 0.3;    // [rad]

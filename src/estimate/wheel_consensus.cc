@@ -1,0 +1,102 @@
+#include "wheel_consensus.h"
+
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+
+namespace optikin::estimate {
+
+using kinematics::Rigid3d;
+
+std::map<int, double> ImpliedRotations(const kinematics::RoverModel& rover,
+                                       const KinematicsJacobian& at_prev,
+                                       const KinematicsJacobian& at_guess,
+                                       const std::map<int, std::vector<FlowObservation>>& tracks) {
+  std::map<int, double> out;
+  for (const auto& [j, obs] : tracks) {
+    const int l = rover.joint_child_link[std::size_t(j)];
+    const double sign = rover.joints[std::size_t(j)].axis[0] > 0 ? 1.0 : -1.0;
+    const Rigid3d cam_from_link_prev = rover.cam_from_mount * at_prev.mount_from_link(l);
+    const Rigid3d joint_from_mount_prev = at_prev.mount_from_joint(j).Inverse();
+    const Rigid3d cam_from_joint = rover.cam_from_mount * at_guess.mount_from_joint(j);
+    std::vector<double> implied;
+    for (const FlowObservation& o : obs) {
+      Vec3d p_prev, p_now;
+      if (!RayCylinder(cam_from_link_prev, o.bearing_prev, o.radius, &p_prev) ||
+          !RayCylinder(cam_from_joint, o.basis.col(0).cross(o.basis.col(1)), o.radius, &p_now))
+        continue;
+      const Vec3d q = joint_from_mount_prev * (at_prev.mount_from_link(l) * p_prev);
+      implied.push_back(
+          std::remainder(std::atan2(p_now[2], p_now[1]) - std::atan2(q[2], q[1]), 2 * kPi) / sign);
+    }
+    if (implied.empty()) continue;
+    std::nth_element(implied.begin(), implied.begin() + long(implied.size() / 2), implied.end());
+    out[j] = implied[implied.size() / 2];
+  }
+  return out;
+}
+
+std::map<int, double> ConsensusRotations(const kinematics::RoverModel& rover,
+                                         const KinematicsJacobian& at_guess,
+                                         const std::map<int, double>& implied) {
+  std::map<int, double> out;
+  // Every wheel of the rover, for the motion's shape; those of `implied` for its speed.
+  struct Wheel {
+    int joint;
+    double share;    // rolling speed per unit body speed
+    double forward;  // rolling speed [m] per radian of the joint
+  };
+  std::vector<Wheel> wheels;
+  std::vector<Eigen::RowVector3d> rows;
+  for (std::size_t j = 0; j < rover.joints.size(); ++j) {
+    const int l = rover.joint_child_link[j];
+    if (rover.joint_state_index[j] < 0 || !rover.links[std::size_t(l)].wheel ||
+        rover.joints[j].type != kinematics::JointType::kRevolute)
+      continue;
+    const Rigid3d& pose = at_guess.mount_from_link(l);
+    Eigen::Vector2d lateral = pose.R.col(0).head<2>(), p = pose.t.head<2>();
+    if (!(lateral.norm() > 0.5)) continue;  // a wheel not upright on the ground
+    lateral.normalize();
+    rows.push_back(
+        Eigen::RowVector3d(lateral.x(), lateral.y(), -p.y() * lateral.x() + p.x() * lateral.y()));
+    // A positive angle about -x rolls the wheel forward, along its link's +y.
+    const double sense = rover.joints[j].axis[0] < 0 ? 1.0 : -1.0;
+    wheels.push_back({int(j), 0, sense * rover.links[std::size_t(l)].wheel->radius});
+  }
+  if (wheels.size() < 3) return out;
+  // The motion (vx, vy, omega) with no wheel slipping sideways: the least singular vector.
+  Eigen::MatrixXd A(int(rows.size()), 3);
+  for (std::size_t i = 0; i < rows.size(); ++i) A.row(int(i)) = rows[i];
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
+  const Eigen::Vector3d u = svd.matrixV().col(2);
+  double largest = 0;
+  for (std::size_t i = 0; i < wheels.size(); ++i) {
+    const int l = rover.joint_child_link[std::size_t(wheels[i].joint)];
+    const Rigid3d& pose = at_guess.mount_from_link(l);
+    // Forward: up cross the axle (the wheel link's y before the wheel's own turn about x).
+    const Eigen::Vector2d lateral = pose.R.col(0).head<2>().normalized(), p = pose.t.head<2>();
+    const Eigen::Vector2d heading(-lateral.y(), lateral.x());
+    const Eigen::Vector2d v(u[0] - u[2] * p.y(), u[1] + u[2] * p.x());
+    wheels[i].share = v.dot(heading);
+    largest = std::max(largest, std::abs(wheels[i].share));
+  }
+  if (!(largest > 0)) return out;
+  for (const Wheel& w : wheels) {
+    const auto self = implied.find(w.joint);
+    if (self == implied.end()) continue;
+    std::vector<double> speeds;  // body speed each other wheel implies
+    for (const Wheel& o : wheels) {
+      const auto it = implied.find(o.joint);
+      if (o.joint == w.joint || it == implied.end() || std::abs(o.share) < 0.2 * largest) continue;
+      speeds.push_back(it->second * o.forward / o.share);
+    }
+    if (speeds.size() < 2) continue;
+    std::sort(speeds.begin(), speeds.end());
+    const std::size_t k = speeds.size();
+    const double body = k % 2 ? speeds[k / 2] : 0.5 * (speeds[k / 2 - 1] + speeds[k / 2]);
+    out[w.joint] = body * w.share / w.forward;
+  }
+  return out;
+}
+
+}  // namespace optikin::estimate

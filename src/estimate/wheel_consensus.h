@@ -1,0 +1,35 @@
+// What the wheels' flow says, wheel by wheel and all together: the rotation each wheel's tracks
+// imply between two frames, and the rotation the other wheels imply for it. Wheels roll on one
+// ground: under a rigid planar motion of the mount without side slip each wheel's rolling speed
+// is a known multiple of one body speed, fixed by where the wheels are and where they point
+// (the knuckles' steering). A wheel whose tracks locked onto the tread's pattern a grouser off
+// agrees with its own prediction (its speed was learnt from that lock) but not with the others.
+// docs/estimation.md, "Wheels against the others".
+#pragma once
+
+#include <map>
+#include <vector>
+
+#include "optikin/estimate/costs.h"
+#include "optikin/estimate/kinematics_jacobian.h"
+#include "optikin/kinematics/rover_model.h"
+
+namespace optikin::estimate {
+
+// Per wheel joint (key of `tracks`): the median angle [rad, the joint's sense] its tracks imply,
+// each previous ray meeting the cylinder at `at_prev`, this frame's at `at_guess`. Wheels with
+// no usable track are left out.
+std::map<int, double> ImpliedRotations(const kinematics::RoverModel& rover,
+                                       const KinematicsJacobian& at_prev,
+                                       const KinematicsJacobian& at_guess,
+                                       const std::map<int, std::vector<FlowObservation>>& tracks);
+
+// Per wheel joint of `implied`: the rotation the other wheels' imply for it (leave one out: the
+// median body speed over the others, each wheel's rolling speed divided by its share of it),
+// when at least two others roll at a share of at least a fifth of the largest. Ground plane:
+// the mount's xy plane; wheel positions and headings at `at_guess`.
+std::map<int, double> ConsensusRotations(const kinematics::RoverModel& rover,
+                                         const KinematicsJacobian& at_guess,
+                                         const std::map<int, double>& implied);
+
+}  // namespace optikin::estimate
