@@ -76,9 +76,9 @@ void Run(const EstimateArgs& a) {
     o.methods.push_back(
         {name, a.out + "/states" + suffix + ".csv", a.out + "/covariance" + suffix + ".jsonl"});
   };
-  const std::vector<std::string> methods = MethodsFor(
-      setup.rover, a.method == "both" ? std::vector<std::string>{"joint", "sequential"}
-                                      : std::vector<std::string>{a.method});
+  const std::vector<std::string> methods =
+      MethodsFor(setup.rover, a.method == "both" ? std::vector<std::string>{"joint", "sequential"}
+                                                 : std::vector<std::string>{a.method});
   for (const std::string& m : methods)
     add(m, m == "sequential" && methods.size() > 1 ? "_sequential" : "");
   o.joint.max_flow_tracks_per_wheel = a.flow_tracks;

@@ -346,8 +346,7 @@ std::vector<std::string> MethodsFor(const kinematics::RoverModel& rover,
   try {
     estimate::SequentialEstimator check(rover);
   } catch (const UnsupportedError& e) {
-    std::fprintf(stderr, "optikin: warning: %s: running without the sequential method\n",
-                 e.what());
+    std::fprintf(stderr, "optikin: warning: %s: running without the sequential method\n", e.what());
     std::vector<std::string> out;
     for (const std::string& m : methods)
       if (m != "sequential") out.push_back(m);
