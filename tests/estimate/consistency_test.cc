@@ -15,12 +15,6 @@
 namespace optikin::estimate {
 namespace {
 
-const io::RoverSetup& ConsistencyRig() {
-  static const io::RoverSetup s =
-      io::ReadRoverSetup(std::string(OPTIKIN_SOURCE_DIR) + "/calib/rover.yaml");
-  return s;
-}
-
 struct Consistency {
   double nees_per_dof = 0;  // over the axles' and steering's states
   double mean_factor = 0;   // the points' variance factor, per frame
@@ -28,7 +22,7 @@ struct Consistency {
 
 // `stated_scale`: the marker points' stated sigma over their true one.
 Consistency RunChecked(double stated_scale, bool inflation) {
-  const kinematics::RoverModel& rover = ConsistencyRig().rover;
+  const kinematics::RoverModel& rover = testing_projected::DefaultRig().rover;
   const std::vector<int> states = {
       rover.StateIndex("front_axle_roll"), rover.StateIndex("front_axle_height"),
       rover.StateIndex("rear_axle_roll"),  rover.StateIndex("rear_axle_height"),
@@ -49,8 +43,8 @@ Consistency RunChecked(double stated_scale, bool inflation) {
     for (int k = 0; k < 15; ++k) {
       const std::vector<double> x = testing_projected::StateAt(0.1 * k);
       measure::FrameMeasurements f =
-          testing_projected::Project(rover, ConsistencyRig().camera, x, k > 0 ? &prev : nullptr,
-                                     k * kStep, (k - 1) * kStep, po, rng);
+          testing_projected::Project(rover, testing_projected::DefaultRig().camera, x,
+                                     k > 0 ? &prev : nullptr, k * kStep, (k - 1) * kStep, po, rng);
       for (measure::Measurement& m : f.measurements)
         if (m.type != measure::MeasurementType::kFlow)
           m.obs.cov_tangent *= stated_scale * stated_scale;

@@ -23,12 +23,6 @@ namespace {
 using testing_projected::Project;
 using testing_projected::ProjectOptions;
 
-const io::RoverSetup& LayoutRig() {
-  static const io::RoverSetup s =
-      io::ReadRoverSetup(std::string(OPTIKIN_SOURCE_DIR) + "/calib/rover.yaml");
-  return s;
-}
-
 kinematics::Link& LinkNamed(kinematics::RoverModel* r, const std::string& name) {
   return r->links[std::size_t(r->LinkIndex(name))];
 }
@@ -37,7 +31,7 @@ kinematics::Link& LinkNamed(kinematics::RoverModel* r, const std::string& name) 
 // inboard of its wheel; `axle_markers` false also strips the front axle of its tags and colour
 // markers (the knuckles' tags then carry the axle's roll and height too).
 kinematics::RoverModel KnuckleRover(bool axle_markers) {
-  kinematics::RoverModel r = LayoutRig().rover;
+  kinematics::RoverModel r = testing_projected::DefaultRig().rover;
   LinkNamed(&r, "front_steer_link").colour_markers.clear();
   int id = 10;
   for (const char* side : {"fl", "fr"}) {
@@ -76,8 +70,8 @@ std::vector<StateEstimate> RunLayout(Est& est, const kinematics::RoverModel& r, 
   constexpr TimestampNs kStep = 100'000'000;
   for (int k = 0; k < frames; ++k) {
     const std::vector<double> x = LayoutStateAt(r, 0.1 * k, steer_offset);
-    const auto f = Project(r, LayoutRig().camera, x, k > 0 ? &prev : nullptr, k * kStep,
-                           (k - 1) * kStep, po, rng);
+    const auto f = Project(r, testing_projected::DefaultRig().camera, x, k > 0 ? &prev : nullptr,
+                           k * kStep, (k - 1) * kStep, po, rng);
     out.push_back(est.Estimate(f));
     prev = x;
   }
@@ -135,7 +129,7 @@ TEST(MarkerLayouts, TheJointMethodStartsWithoutTheSequentialOne) {
 // sigma) from the prediction. The solve starts the wheel where its tracks put it; from the
 // prediction it settled 1.1 rad off in the flat of the tracks' robust loss.
 TEST(MarkerLayouts, AWheelWhoseSpeedIsNotKnownYetStartsWhereItsTracksPutIt) {
-  const kinematics::RoverModel& r = LayoutRig().rover;
+  const kinematics::RoverModel& r = testing_projected::DefaultRig().rover;
   JointEstimator est(r);
   ExpectExact(r, RunLayout(est, r, 4, 0.5), 0.5, 1e-6);
 }
@@ -156,8 +150,8 @@ TEST(MarkerLayouts, TheCalibratorFindsASteeringOffsetSeenOnlyThroughKnuckles) {
     std::vector<double> q = LayoutStateAt(nominal, t, 0);
     q[std::size_t(nominal.StateIndex("front_steer"))] = 0.45 * std::sin(2 * kPi * t / 7);
     calibrate::CalibrationFrame f;
-    f.measurements =
-        Project(truth, LayoutRig().camera, q, nullptr, TimestampNs(t * 1e9), 0, po, rng);
+    f.measurements = Project(truth, testing_projected::DefaultRig().camera, q, nullptr,
+                             TimestampNs(t * 1e9), 0, po, rng);
     f.start = Eigen::VectorXd::Constant(n, NAN);
     f.reference = Eigen::VectorXd::Constant(n, NAN);
     f.reference_sigma = Eigen::VectorXd::Constant(n, NAN);

@@ -14,6 +14,7 @@
 #include <Eigen/Cholesky>
 
 #include "optikin/camera/sphere.h"
+#include "optikin/io/rover_io.h"
 #include "optikin/measure/measurer.h"
 
 namespace testing_projected {
@@ -22,6 +23,13 @@ using optikin::Mat2d;
 using optikin::Vec2d;
 using optikin::Vec3d;
 namespace measure = optikin::measure;
+
+// The default rover and its camera (calib/rover.yaml), read once.
+inline const optikin::io::RoverSetup& DefaultRig() {
+  static const optikin::io::RoverSetup s =
+      optikin::io::ReadRoverSetup(std::string(OPTIKIN_SOURCE_DIR) + "/calib/rover.yaml");
+  return s;
+}
 
 // A pixel measurement with noise: the bearing of the noisy pixel, and its covariance.
 inline bool Observe(const optikin::camera::Camera& cam, const Vec2d& uv_true, double sigma_px,

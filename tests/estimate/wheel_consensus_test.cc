@@ -15,17 +15,11 @@
 namespace optikin::estimate {
 namespace {
 
-const io::RoverSetup& ConsensusRig() {
-  static const io::RoverSetup s =
-      io::ReadRoverSetup(std::string(OPTIKIN_SOURCE_DIR) + "/calib/rover.yaml");
-  return s;
-}
-
 // Each wheel's rotation [rad] for the mount turning by `omega_dt` about the instantaneous
 // centre the double Ackermann steering `steer` puts on the mount's x axis (straight: moving
 // `forward` [m] along y), at the rover's pose for that steering.
 std::map<int, double> RollingWheels(double steer, double forward) {
-  const kinematics::RoverModel& r = ConsensusRig().rover;
+  const kinematics::RoverModel& r = testing_projected::DefaultRig().rover;
   std::vector<double> q(std::size_t(r.num_states()), 0.0);
   q[std::size_t(r.StateIndex("front_steer"))] = steer;
   q[std::size_t(r.StateIndex("rear_steer"))] = -steer;
@@ -48,7 +42,7 @@ std::map<int, double> RollingWheels(double steer, double forward) {
 }
 
 TEST(WheelConsensus, TheOthersSayHowFarEachWheelTurned) {
-  const kinematics::RoverModel& r = ConsensusRig().rover;
+  const kinematics::RoverModel& r = testing_projected::DefaultRig().rover;
   for (const double steer : {0.0, 0.3, -0.45}) {
     SCOPED_TRACE(steer);
     std::vector<double> q(std::size_t(r.num_states()), 0.0);
@@ -73,7 +67,7 @@ TEST(WheelConsensus, TheOthersSayHowFarEachWheelTurned) {
 // spacing, 0.39 rad, less than the truth each frame): with the check it follows the others; without
 // it the lock is learnt as its speed at the start and it loses a spacing every frame.
 TEST(WheelConsensus, AWheelWhoseFlowLockedAGrouserOffFollowsTheOthers) {
-  const kinematics::RoverModel& r = ConsensusRig().rover;
+  const kinematics::RoverModel& r = testing_projected::DefaultRig().rover;
   const int s = r.StateIndex("wheel_fl"), fl = r.LinkIndex("wheel_fl");
   const double period = 2 * kPi / 16;
   const auto drift = [&](bool consensus) {
@@ -90,14 +84,15 @@ TEST(WheelConsensus, AWheelWhoseFlowLockedAGrouserOffFollowsTheOthers) {
     for (int k = 0; k < 12; ++k) {
       const std::vector<double> x = testing_projected::StateAt(0.1 * k);
       measure::FrameMeasurements f =
-          testing_projected::Project(r, ConsensusRig().camera, x, k > 0 ? &prev : nullptr,
-                                     k * kStep, (k - 1) * kStep, po, rng);
+          testing_projected::Project(r, testing_projected::DefaultRig().camera, x,
+                                     k > 0 ? &prev : nullptr, k * kStep, (k - 1) * kStep, po, rng);
       if (k > 0) {
         // The locked wheel's tracks: as if it had turned a spacing less.
         std::vector<double> locked = x;
         locked[std::size_t(s)] -= period;
-        const measure::FrameMeasurements g = testing_projected::Project(
-            r, ConsensusRig().camera, locked, &prev, k * kStep, (k - 1) * kStep, po, rng);
+        const measure::FrameMeasurements g =
+            testing_projected::Project(r, testing_projected::DefaultRig().camera, locked, &prev,
+                                       k * kStep, (k - 1) * kStep, po, rng);
         auto& ms = f.measurements;
         ms.erase(std::remove_if(ms.begin(), ms.end(),
                                 [&](const measure::Measurement& m) {
