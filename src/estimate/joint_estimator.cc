@@ -309,28 +309,40 @@ struct JointEstimator::Impl {
         if (int(obs.size()) >= opt.min_flow_tracks_per_wheel) enough[j] = obs;
       const std::map<int, double> implied = ImpliedRotations(rover, at_prev, at_guess, enough);
       const std::map<int, double> others = ConsensusRotations(rover, at_guess, implied);
+      // Per wheel: with the others (within a third of the tread's pattern, a grouser spacing,
+      // of the rotation they imply), or against them (a whole number of spacings off it, within
+      // a fifth of a spacing and a tenth of that rotation: a lock onto the pattern at another
+      // shift; a wheel slipping against the others is neither, and keeps its flow). Acted on
+      // only while at least two wheels are with the others: when most disagree (a turn of more
+      // than a spacing a frame, where every wheel's search is in doubt) they cannot say.
+      std::map<int, std::pair<bool, bool>> verdict;
+      int with_others = 0;
+      for (const auto& [j, median] : implied) {
+        const auto c = others.find(j);
+        const int grousers =
+            rover.links[std::size_t(rover.joint_child_link[std::size_t(j)])].wheel->grousers;
+        bool agrees = false, against = false;
+        if (c != others.end() && grousers > 0 && opt.wheel_consensus) {
+          const double period = 2 * kPi / grousers, d = median - c->second;
+          const double turns = std::round(d / period);
+          agrees =
+              std::abs(d) <= std::max(opt.wheel_consensus_period_share * period, opt.flow_gate_min);
+          against = !agrees && turns != 0 &&
+                    std::abs(d - turns * period) <= 0.2 * period + 0.1 * std::abs(c->second);
+        }
+        verdict[j] = {agrees, against};
+        with_others += agrees;
+      }
+      if (with_others < 2)
+        for (auto& [j, v] : verdict) v = {false, false};
       for (auto it = tracks.begin(); it != tracks.end();) {
         const int j = it->first, s = rover.joint_state_index[std::size_t(j)];
         const auto self = implied.find(j);
         bool keep = self != implied.end();
         if (keep) {
           const double median = self->second, predicted = x[s] - x_prev[s];
-          // With the others: within a third of the tread's pattern (a grouser spacing) of the
-          // rotation they imply. Against them: a whole number of spacings off it, within a
-          // fifth of a spacing and a tenth of that rotation (a lock onto the pattern at another
-          // shift; a wheel slipping against the others is neither, and keeps its flow).
+          const auto [agrees, against] = verdict.at(j);
           const auto c = others.find(j);
-          const int grousers =
-              rover.links[std::size_t(rover.joint_child_link[std::size_t(j)])].wheel->grousers;
-          bool agrees = false, against = false;
-          if (c != others.end() && grousers > 0 && opt.wheel_consensus) {
-            const double period = 2 * kPi / grousers, d = median - c->second;
-            const double turns = std::round(d / period);
-            agrees = std::abs(d) <=
-                     std::max(opt.wheel_consensus_period_share * period, opt.flow_gate_min);
-            against = !agrees && turns != 0 &&
-                      std::abs(d - turns * period) <= 0.2 * period + 0.1 * std::abs(c->second);
-          }
           keep = agrees || (!against && std::abs(median - predicted) <=
                                             std::max(opt.flow_gate_sigmas * process_sigma[s],
                                                      opt.flow_gate_min));

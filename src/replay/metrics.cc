@@ -129,6 +129,25 @@ MethodMetrics Compare(const std::string& method, const io::StatesTable& states,
     const double sigma_ref = j < reference_sigma.size() ? reference_sigma[j] : 0;
     double sum_abs = 0, sum_sq = 0, sum = 0, first = kNaN, turns = 0;
     int within = 0;
+    // A wheel's whole turns are taken at the first frame that knows its angle (sd under a
+    // radian: a correction marker seen), else at the first compared one. Before that its angle
+    // is unknown, and the whole turns of an error near half a turn are anyone's.
+    std::size_t anchor = 0;  // the drift counts from that frame on
+    if (joints[j].wheel && col != states.joints.end()) {
+      const std::size_t c = std::size_t(col - states.joints.begin());
+      bool found = false;
+      for (int pass = 0; pass < 2 && !found; ++pass)
+        for (std::size_t f = 0; f < states.timestamps_ns.size() && !found; ++f) {
+          const double ref = reference_at_frames[f][j], est = states.values[f][c];
+          const double sd = states.sigmas[f][c];
+          if (!std::isfinite(ref) || !std::isfinite(est)) continue;
+          if (pass == 0 && !(sd < 1.0)) continue;
+          turns = 2 * kPi * std::round((est - ref) / (2 * kPi));
+          first = est - ref - turns;
+          anchor = f;
+          found = true;
+        }
+    }
     for (std::size_t f = 0; f < states.timestamps_ns.size(); ++f) {
       const double ref = reference_at_frames[f][j];
       if (!std::isfinite(ref)) continue;
@@ -138,10 +157,7 @@ MethodMetrics Compare(const std::string& method, const io::StatesTable& states,
       const double est = states.values[f][c];
       if (!std::isfinite(est)) continue;
       double e = est - ref;
-      if (joints[j].wheel) {
-        if (!std::isfinite(first)) turns = 2 * kPi * std::round(e / (2 * kPi));
-        e -= turns;
-      }
+      if (joints[j].wheel) e -= turns;
       if (!std::isfinite(first)) first = e;
       m.errors[f][j] = e;
       ++jm.frames_compared;
@@ -149,7 +165,8 @@ MethodMetrics Compare(const std::string& method, const io::StatesTable& states,
       sum_sq += e * e;
       sum += e;
       jm.max_abs = std::max(jm.max_abs, std::abs(e));
-      if (joints[j].wheel) jm.max_drift = std::max(jm.max_drift, std::abs(e - first));
+      if (joints[j].wheel && f >= anchor)
+        jm.max_drift = std::max(jm.max_drift, std::abs(e - first));
       const double s = states.sigmas[f][c];
       if (std::isfinite(s) && std::abs(e) <= 2 * std::sqrt(s * s + sigma_ref * sigma_ref)) ++within;
     }

@@ -146,6 +146,34 @@ TEST(Compare, KnownErrorsGiveKnownFigures) {
   EXPECT_DOUBLE_EQ(m.p99_ms_per_frame, 100.0);
 }
 
+// A wheel whose angle is not known in its first frames (sd pi: no correction marker yet) has
+// an error anywhere in a turn there; its whole turns are taken at its first frame with an sd
+// under a radian, so a start near half a turn off does not count as a turn lost, and the drift
+// counts from that frame.
+TEST(Compare, AWheelsTurnsAreTakenWhenItsAngleIsFirstKnown) {
+  TempDir dir;
+  const double sd = kPi;
+  // Frames 0-1: unknown, the estimate 3.13 rad below the truth (rounds to no turn); frame 2 on:
+  // a marker put it on the branch a turn below, 0.01 rad off, then 0.03.
+  std::string csv =
+      "#timestamp [ns],roll,roll_sigma,height,height_sigma,wheel,wheel_sigma,status\n";
+  const double est[] = {-3.13, -3.13, -2 * kPi + 0.01, -2 * kPi + 0.01, -2 * kPi + 0.03};
+  for (int f = 0; f < 5; ++f) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "%d,0,0.01,0.1,0.01,%.17g,%.17g,ok\n", f, est[f],
+                  f < 2 ? sd : 0.01);
+    csv += buf;
+  }
+  const io::StatesTable states = io::ReadStates(dir.Write("states.csv", csv));
+  const std::vector<std::vector<double>> ref(5, {0.0, 0.1, 0.0});
+  const MethodMetrics m = Compare("joint", states, ref, {0.0, 0.0, 0.0}, kJoints, {1, 1, 1, 1, 1});
+  const JointMetrics& wheel = m.joints[2];
+  EXPECT_NEAR(m.errors[2][2], 0.01, 1e-9);
+  EXPECT_NEAR(m.errors[4][2], 0.03, 1e-9);
+  EXPECT_NEAR(m.errors[0][2], 2 * kPi - 3.13, 1e-9);  // unknown then: a turn above it
+  EXPECT_NEAR(wheel.max_drift, 0.02, 1e-9);
+}
+
 TEST(Compare, TheReferenceNoiseWidensTheTwoSigmaTest) {
   TempDir dir;
   const io::StatesTable states =
