@@ -304,11 +304,11 @@ struct JointEstimator::Impl {
       KinematicsJacobian at_guess(rover);
       at_guess.Update(x.data());
       // The rotation each wheel's tracks imply, and the one the other wheels imply for it.
-      std::map<int, std::vector<FlowObservation>> enough;
-      for (const auto& [j, obs] : tracks)
-        if (int(obs.size()) >= opt.min_flow_tracks_per_wheel) enough[j] = obs;
-      const std::map<int, double> implied = ImpliedRotations(rover, at_prev, at_guess, enough);
-      const std::map<int, double> others = ConsensusRotations(rover, at_guess, implied);
+      const std::map<int, double> implied =
+          ImpliedRotations(rover, at_prev, at_guess, tracks, opt.min_flow_tracks_per_wheel);
+      const std::map<int, double> others = opt.wheel_consensus
+                                               ? ConsensusRotations(rover, at_guess, implied)
+                                               : std::map<int, double>();
       // Per wheel: with the others (within a third of the tread's pattern, a grouser spacing,
       // of the rotation they imply), or against them (a whole number of spacings off it, within
       // a fifth of a spacing and a tenth of that rotation: a lock onto the pattern at another
@@ -322,7 +322,7 @@ struct JointEstimator::Impl {
         const int grousers =
             rover.links[std::size_t(rover.joint_child_link[std::size_t(j)])].wheel->grousers;
         bool agrees = false, against = false;
-        if (c != others.end() && grousers > 0 && opt.wheel_consensus) {
+        if (c != others.end() && grousers > 0) {
           const double period = 2 * kPi / grousers, d = median - c->second;
           const double turns = std::round(d / period);
           agrees =

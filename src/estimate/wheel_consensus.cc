@@ -11,9 +11,11 @@ using kinematics::Rigid3d;
 std::map<int, double> ImpliedRotations(const kinematics::RoverModel& rover,
                                        const KinematicsJacobian& at_prev,
                                        const KinematicsJacobian& at_guess,
-                                       const std::map<int, std::vector<FlowObservation>>& tracks) {
+                                       const std::map<int, std::vector<FlowObservation>>& tracks,
+                                       int min_tracks) {
   std::map<int, double> out;
   for (const auto& [j, obs] : tracks) {
+    if (int(obs.size()) < min_tracks) continue;
     const int l = rover.joint_child_link[std::size_t(j)];
     const double sign = rover.joints[std::size_t(j)].axis[0] > 0 ? 1.0 : -1.0;
     const Rigid3d cam_from_link_prev = rover.cam_from_mount * at_prev.mount_from_link(l);

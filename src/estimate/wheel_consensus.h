@@ -16,13 +16,14 @@
 
 namespace optikin::estimate {
 
-// Per wheel joint (key of `tracks`): the median angle [rad, the joint's sense] its tracks imply,
-// each previous ray meeting the cylinder at `at_prev`, this frame's at `at_guess`. Wheels with
-// no usable track are left out.
+// Per wheel joint (key of `tracks`) with at least `min_tracks` tracks: the median angle [rad,
+// the joint's sense] they imply, each previous ray meeting the cylinder at `at_prev`, this
+// frame's at `at_guess`. Wheels with fewer, or no usable track, are left out.
 std::map<int, double> ImpliedRotations(const kinematics::RoverModel& rover,
                                        const KinematicsJacobian& at_prev,
                                        const KinematicsJacobian& at_guess,
-                                       const std::map<int, std::vector<FlowObservation>>& tracks);
+                                       const std::map<int, std::vector<FlowObservation>>& tracks,
+                                       int min_tracks);
 
 // Per wheel joint of `implied`: the rotation the other wheels' imply for it (leave one out: the
 // median body speed over the others, each wheel's rolling speed divided by its share of it),

@@ -205,10 +205,9 @@ void CorrectionMarkerFinder::Find(const std::vector<Unrolled>& unrolled,
     const Unrolled& u = unrolled[wi];
     if (w.markers.empty() || !u.valid) continue;
     const bool everywhere = !found_[wi] || unmet_[wi] >= kUnmetFramesBeforeSearchingAll;
-    if (!everywhere && !MarkerCanBeSeen(u, wi, state, angle_tracked)) continue;
-    // Counted as unmet until a marker of this wheel is measured below.
     const bool predicted_here = MarkerCanBeSeen(u, wi, state, angle_tracked);
-    if (predicted_here) ++unmet_[wi];
+    if (!everywhere && !predicted_here) continue;
+    if (predicted_here) ++unmet_[wi];  // unmet until a marker of this wheel is measured below
     const auto [dphi, dx] = treads_.Step(wi);
     const kinematics::CorrectionMarker& cm = w.markers.front();
     const Rigid3d T = treads_.CamFromWheelZero(poses, w);
