@@ -54,8 +54,8 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc video)
 add_library(optikin_measure STATIC
   measure/colour_markers.cc measure/components.cc measure/correction_markers.cc
   measure/good_features.cc measure/grid_map.cc measure/measurer.cc measure/model_points.cc
-  measure/morphology.cc measure/occlusion.cc measure/tag_edges.cc measure/tags.cc
-  measure/tread.cc measure/wheel_flow.cc)
+  measure/morphology.cc measure/occlusion.cc measure/response_estimate.cc
+  measure/tag_edges.cc measure/tags.cc measure/tread.cc measure/wheel_flow.cc)
 target_link_libraries(optikin_measure PUBLIC optikin_camera optikin_kinematics
                                       PRIVATE apriltag::apriltag apriltag::apriltag-utils
                                               ${OpenCV_LIBS})

@@ -234,6 +234,40 @@ TEST(Cli, EstimateOfARoverTheSequentialMethodCannotPlaceRunsTheJointMethod) {
   EXPECT_NE(r.out.find("wheel_fl_knuckle"), std::string::npos) << r.out;
 }
 
+// A linear camera whose file says so, then the same log with the key removed: `camera response`
+// tells linear from the frames either way, and `estimate` says it estimated the response and
+// which one it used (docs/camera-formats.md, "A file that does not say").
+TEST(Cli, ACameraFileWithoutAResponseGetsTheOneItsFramesShow) {
+  const RenderedLog rendered("response", "--preset short --duration 0.6 --fps 5 --response linear");
+  ASSERT_EQ(rendered.synth.code, 0) << rendered.synth.out;
+  Result r = RunOptikin("camera response " + rendered.log.string() + " --json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out.substr(r.out.find('{')));
+  EXPECT_EQ(j.at("camera_file_response"), "linear");
+  EXPECT_EQ(j.at("response"), "linear") << r.out;
+  EXPECT_TRUE(j.at("ok").get<bool>());
+  EXPECT_GE(j.at("edges").get<int>(), 12);
+  // The key removed: the log's commands estimate it.
+  const std::filesystem::path cam = rendered.log / "camera.yaml";
+  std::ifstream in(cam);
+  std::string text, line;
+  while (std::getline(in, line))
+    if (line.rfind("response", 0) != 0) text += line + "\n";
+  in.close();
+  std::ofstream(cam) << text;
+  r = RunOptikin("camera response " + rendered.log.string());
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("camera file: no response given"), std::string::npos) << r.out;
+  r = RunOptikin("estimate " + rendered.log.string() + " --out " + rendered.out.string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("gives no response"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("using linear"), std::string::npos) << r.out;
+  // A log without frames is an error naming it.
+  r = RunOptikin("camera response /nonexistent_optikin_log");
+  EXPECT_NE(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("/nonexistent_optikin_log"), std::string::npos) << r.out;
+}
+
 TEST(Cli, ErrorsHaveDocumentedExitCodes) {
   Result r = RunOptikin("camera info /nonexistent.yaml");
   EXPECT_EQ(r.code, 5) << r.out;  // io
@@ -472,9 +506,12 @@ TEST(Cli, BenchPrintsTheStagesAsOneJsonObject) {
   const RenderedLog rendered("bench",
                              "--preset short --duration 0.8 --fps 5 --width 640 --height 512");
   ASSERT_EQ(rendered.synth.code, 0) << rendered.synth.out;
-  Result r = RunOptikin("bench " + rendered.log.string() + " --frames 4 --json 2>/dev/null");
+  // (stdout is the object alone; stderr, merged here, may say how the camera's response was
+  // found, docs/camera-formats.md)
+  Result r = RunOptikin("bench " + rendered.log.string() + " --frames 4 --json");
   ASSERT_EQ(r.code, 0) << r.out;
-  const nlohmann::json j = nlohmann::json::parse(r.out);  // stdout is the object alone
+  ASSERT_NE(r.out.find('{'), std::string::npos) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(r.out.substr(r.out.find('{')));
   EXPECT_EQ(j["frames"], 4);
   EXPECT_EQ(j["frame_size"], nlohmann::json::array({640, 512}));
   for (const char* s : {"decode", "predict", "apriltag", "colour", "treads", "correction", "flow",

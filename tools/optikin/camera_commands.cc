@@ -1,4 +1,5 @@
-// `optikin camera info` and `optikin camera convert`.
+// `optikin camera info`, `optikin camera convert` (and `optikin camera response`,
+// response_command.cc).
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
@@ -72,7 +73,9 @@ void RunInfo(const InfoArgs& a) {
   std::cout << "model:          " << cam.model_name() << "\n";
   std::cout << "image:          " << cam.width() << " x " << cam.height() << " px\n";
   std::cout << "response:       " << camera::ResponseName(cam.response())
-            << (cam.response().specified ? "\n" : " (not in the file: optikin's default)\n");
+            << (cam.response().specified ? "\n"
+                                         : " (not in the file: a log's commands estimate it from "
+                                           "its frames, `optikin camera response LOG`)\n");
   std::cout << "parameters:\n";
   for (const auto& [k, v] : params) {
     char buf[64];
@@ -129,6 +132,8 @@ void RegisterCameraCommands(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--camera", conv->camera, "Camera of a multi-camera input file");
   c->callback([conv] { RunConvert(*conv); });
+
+  AddCameraResponseCommand(cam);
 }
 
 }  // namespace optikin::tools

@@ -9,6 +9,7 @@
 #include "optikin/core/error.h"
 #include "optikin/io/log.h"
 #include "optikin/io/rover_io.h"
+#include "optikin/measure/response_estimate.h"
 #include "optikin/sim/synth.h"
 
 namespace optikin::tools {
@@ -33,9 +34,21 @@ io::Log ReadLogWarning(const std::string& dir);
 
 // The rover (and its camera) a command works with on `log`: `rover_file` or else the log's
 // rover.yaml (a usage error when neither is there), its camera replaced by `camera_file` or else
-// by the log's camera.yaml.
+// by the log's camera.yaml. `resolve_response`: a camera file without a response gets the one
+// its frames show (ResolveResponse).
 io::RoverSetup LoadRoverSetup(const io::Log& log, const std::string& rover_file,
-                              const std::string& camera_file);
+                              const std::string& camera_file, bool resolve_response = true);
+
+// How many frames, spread over a log, the response is estimated from at most.
+constexpr int kResponseFrames = 24;
+// The camera response that `max_frames` frames of `log` show (measure/response_estimate.h).
+measure::ResponseEstimate EstimateLogResponse(const io::Log& log, const io::RoverSetup& setup,
+                                              int max_frames);
+// When the camera file (`camera_file`, for the message) says no response: the estimate from
+// the log's frames is used when it could be made, and said on stderr either way.
+void ResolveResponse(const io::Log& log, const std::string& camera_file, io::RoverSetup* setup);
+// `optikin camera response LOG`.
+void AddCameraResponseCommand(CLI::App* camera);
 
 // The methods to run on `rover`: `methods` less the sequential one when it cannot place the rover
 // and another method is asked for too (a warning on stderr says why); alone, it is refused with

@@ -356,14 +356,16 @@ std::vector<std::string> MethodsFor(const kinematics::RoverModel& rover,
 }
 
 io::RoverSetup LoadRoverSetup(const io::Log& log, const std::string& rover_file,
-                              const std::string& camera_file) {
+                              const std::string& camera_file, bool resolve_response) {
   const std::string rover = !rover_file.empty() ? rover_file : log.rover_file;
   if (rover.empty()) throw UsageError(log.dir + " has no rover.yaml: give the rover with --rover");
   io::RoverSetup setup = io::ReadRoverSetup(rover);
+  std::string used = setup.rover.camera_file;
   if (!camera_file.empty())
-    setup.camera = io::ReadCamera(camera_file);
+    setup.camera = io::ReadCamera(used = camera_file);
   else if (!log.camera_file.empty())
-    setup.camera = io::ReadCamera(log.camera_file);
+    setup.camera = io::ReadCamera(used = log.camera_file);
+  if (resolve_response) ResolveResponse(log, used, &setup);
   return setup;
 }
 
