@@ -14,6 +14,10 @@ namespace optikin::replay {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// A wheel angle is known once its sd is under this [rad]: a correction marker seen (a marker's
+// fix is 0.001-0.05 rad; flow alone from an unknown start stays at pi, and a frame whose wheel
+// went unobserved a while climbs towards a radian).
+constexpr double kKnownWheelSigma = 0.1;
 
 // Non-finite numbers as JSON null (JSON has no NaN).
 nlohmann::json Num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
@@ -129,10 +133,11 @@ MethodMetrics Compare(const std::string& method, const io::StatesTable& states,
     const double sigma_ref = j < reference_sigma.size() ? reference_sigma[j] : 0;
     double sum_abs = 0, sum_sq = 0, sum = 0, first = kNaN, turns = 0;
     int within = 0;
-    // A wheel's whole turns are taken at the first frame that knows its angle (sd under a
-    // radian: a correction marker seen), else at the first compared one. Before that its angle
-    // is unknown, and the whole turns of an error near half a turn are anyone's.
-    std::size_t anchor = 0;  // the drift counts from that frame on
+    // A wheel's whole turns are taken at the first frame that knows its angle (sd under
+    // kKnownWheelSigma: a correction marker seen), else at the first compared one. Before that
+    // its angle is unknown, and the whole turns of an error near half a turn are anyone's.
+    std::size_t anchor = 0;    // the drift counts from that frame on
+    bool found_known = false;  // a frame with the angle known (else every frame counts)
     if (joints[j].wheel && col != states.joints.end()) {
       const std::size_t c = std::size_t(col - states.joints.begin());
       bool found = false;
@@ -141,11 +146,12 @@ MethodMetrics Compare(const std::string& method, const io::StatesTable& states,
           const double ref = reference_at_frames[f][j], est = states.values[f][c];
           const double sd = states.sigmas[f][c];
           if (!std::isfinite(ref) || !std::isfinite(est)) continue;
-          if (pass == 0 && !(sd < 1.0)) continue;
+          if (pass == 0 && !(sd < kKnownWheelSigma)) continue;
           turns = 2 * kPi * std::round((est - ref) / (2 * kPi));
           first = est - ref - turns;
           anchor = f;
           found = true;
+          found_known = pass == 0;
         }
     }
     for (std::size_t f = 0; f < states.timestamps_ns.size(); ++f) {
@@ -165,9 +171,12 @@ MethodMetrics Compare(const std::string& method, const io::StatesTable& states,
       sum_sq += e * e;
       sum += e;
       jm.max_abs = std::max(jm.max_abs, std::abs(e));
-      if (joints[j].wheel && f >= anchor)
-        jm.max_drift = std::max(jm.max_drift, std::abs(e - first));
       const double s = states.sigmas[f][c];
+      // The drift: how far the error wanders while the method says it knows the angle (a frame
+      // whose sd says it does not is the 2 sigma share's to judge, not the drift's).
+      if (joints[j].wheel && f >= anchor &&
+          (!std::isfinite(s) || s < kKnownWheelSigma || !found_known))
+        jm.max_drift = std::max(jm.max_drift, std::abs(e - first));
       if (std::isfinite(s) && std::abs(e) <= 2 * std::sqrt(s * s + sigma_ref * sigma_ref)) ++within;
     }
     const int n = jm.frames_compared;

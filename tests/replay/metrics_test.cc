@@ -148,7 +148,7 @@ TEST(Compare, KnownErrorsGiveKnownFigures) {
 
 // A wheel whose angle is not known in its first frames (sd pi: no correction marker yet) has
 // an error anywhere in a turn there; its whole turns are taken at its first frame with an sd
-// under a radian, so a start near half a turn off does not count as a turn lost, and the drift
+// under 0.1 rad, so a start near half a turn off does not count as a turn lost, and the drift
 // counts from that frame.
 TEST(Compare, AWheelsTurnsAreTakenWhenItsAngleIsFirstKnown) {
   TempDir dir;
@@ -172,6 +172,40 @@ TEST(Compare, AWheelsTurnsAreTakenWhenItsAngleIsFirstKnown) {
   EXPECT_NEAR(m.errors[4][2], 0.03, 1e-9);
   EXPECT_NEAR(m.errors[0][2], 2 * kPi - 3.13, 1e-9);  // unknown then: a turn above it
   EXPECT_NEAR(wheel.max_drift, 0.02, 1e-9);
+}
+
+// The drift is how far a wheel's error wanders while its angle is known (sd under 0.1 rad):
+// a first weak marker (sd 0.5 rad, 1 rad off) does not set the turn or the drift's start, and a
+// frame the wheel went unobserved (sd 1 rad, 0.35 rad off) is the 2 sigma share's to judge, not
+// the drift's; an error that wanders while the sd stays small is drift. (Worlds 13 and 12 of
+// the randomised worlds, tools/bench/worlds_bench.py.)
+TEST(Compare, AWheelsDriftCountsTheFramesThatClaimToKnowItsAngle) {
+  TempDir dir;
+  auto run = [&](const std::vector<std::pair<double, double>>& est_sd) {
+    std::string csv =
+        "#timestamp [ns],roll,roll_sigma,height,height_sigma,wheel,wheel_sigma,status\n";
+    for (std::size_t f = 0; f < est_sd.size(); ++f) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "%zu,0,0.01,0.1,0.01,%.17g,%.17g,ok\n", f, est_sd[f].first,
+                    est_sd[f].second);
+      csv += buf;
+    }
+    const io::StatesTable states = io::ReadStates(dir.Write("states.csv", csv));
+    const std::vector<std::vector<double>> ref(est_sd.size(), {0.0, 0.1, 0.0});
+    const std::vector<double> ms(est_sd.size(), 1.0);
+    return Compare("joint", states, ref, {0.0, 0.0, 0.0}, kJoints, ms).joints[2];
+  };
+  // A weak first marker a radian off, then the angle a whole turn below and known.
+  JointMetrics w = run({{kPi, kPi}, {1.0, 0.5}, {-2 * kPi, 0.004}, {-2 * kPi + 0.01, 0.003}});
+  EXPECT_NEAR(w.max_drift, 0.01, 1e-9);
+  // Known, then a frame unobserved, then known again.
+  w = run({{0.003, 0.002}, {-0.35, 1.0}, {0.001, 0.001}, {0.005, 0.003}});
+  EXPECT_NEAR(w.max_drift, 0.002, 1e-9);
+  EXPECT_NEAR(w.coverage_2sigma, 1.0, 1e-9);  // 0.35 within 2 x 1 rad
+  // Wandering with a small sd: drift, and outside 2 sigma.
+  w = run({{0.003, 0.002}, {0.1, 0.005}, {0.2, 0.005}});
+  EXPECT_NEAR(w.max_drift, 0.197, 1e-9);
+  EXPECT_LT(w.coverage_2sigma, 0.5);
 }
 
 TEST(Compare, TheReferenceNoiseWidensTheTwoSigmaTest) {

@@ -59,7 +59,7 @@ struct MethodMetrics {
   std::vector<JointMetrics> joints;                      // in `joints` order
   double median_ms_per_frame = 0, p99_ms_per_frame = 0;  // NaN when no timings were given
   // Per frame and joint: estimate - reference (NaN where either is missing). A wheel's error has
-  // the whole turns removed that it has at the first frame whose sd is under a radian (its
+  // the whole turns removed that it has at the first frame whose sd is under 0.1 rad (its
   // first correction marker), else at its first compared frame (the encoder's zero turn is
   // arbitrary, and so is the turn of an angle not known yet).
   std::vector<std::vector<double>> errors;
