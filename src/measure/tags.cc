@@ -111,6 +111,11 @@ bool TagMeasurer::Emit(const TagInfo& t, const VirtualView& v, const std::array<
     if (!((a - b).norm() <= opt_.gate_px)) return false;
   }
   const double sigma = CornerSigma(contrast, (q[0] - q[1]).norm(), floor_px);
+  // Each edge's own: wider where the cells across it are narrow (an oblique tag).
+  const std::array<double, 4> cells = CellsAcrossEdges(q);
+  std::array<double, 4> edge_sigma;
+  for (std::size_t j = 0; j < 4; ++j)
+    edge_sigma[j] = std::hypot(sigma, NarrowCellSigma(cells[j], opt_.narrow_cell_sigma_px));
   // View pixels -> tangent plane at each corner's bearing.
   std::array<Mat2d, 4> M;
   for (int k = 0; k < 4; ++k) {
@@ -125,12 +130,13 @@ bool TagMeasurer::Emit(const TagInfo& t, const VirtualView& v, const std::array<
   // The corners share edges: their covariance from the edges' lines, in view pixels.
   Eigen::Matrix<double, 8, 8> C;
   const bool lines = (ends_corr != 0 || common_sigma != 0) &&
-                     TagCornerCovariance(q, sigma, ends_corr, common_sigma, &C);
+                     TagCornerCovariance(q, edge_sigma, ends_corr, common_sigma, &C);
   for (int k = 0; k < 4; ++k) {
     const std::size_t i = std::size_t(k), i1 = std::size_t((k + 1) % 4),
                       i2 = std::size_t((k + 2) % 4);
-    const Mat2d c =
-        lines ? Mat2d(C.block<2, 2>(2 * k, 2 * k)) : Mat2d(sigma * sigma * Mat2d::Identity());
+    // (Without the lines: the worse of the corner's two edges, each way.)
+    const double s = std::max(edge_sigma[i], edge_sigma[std::size_t((k + 3) % 4)]);
+    const Mat2d c = lines ? Mat2d(C.block<2, 2>(2 * k, 2 * k)) : Mat2d(s * s * Mat2d::Identity());
     AddCorner(t, k, rays[i], M[i] * c * M[i].transpose(), &fm->measurements);
     if (!lines) continue;
     Measurement& m = fm->measurements.back();
@@ -247,6 +253,24 @@ void TagMeasurer::Track(const cv::Mat& rgb, const std::vector<Rigid3d>& poses,
 
 bool TagCornerCovariance(const std::array<Vec2d, 4>& q, double sigma_px, double ends_corr,
                          double common_sigma_px, Eigen::Matrix<double, 8, 8>* cov_px) {
+  return TagCornerCovariance(q, {sigma_px, sigma_px, sigma_px, sigma_px}, ends_corr,
+                             common_sigma_px, cov_px);
+}
+
+std::array<double, 4> CellsAcrossEdges(const std::array<Vec2d, 4>& q) {
+  std::array<double, 4> out{};
+  for (std::size_t j = 0; j < 4; ++j) {
+    const Vec2d a = q[j], d = q[(j + 1) % 4] - a;
+    const Vec2d across = 0.5 * (q[(j + 2) % 4] + q[(j + 3) % 4]) - a;
+    const double len = d.norm();
+    out[j] = len > 0 ? std::abs(d.x() * across.y() - d.y() * across.x()) / len / 8 : 0;
+  }
+  return out;
+}
+
+bool TagCornerCovariance(const std::array<Vec2d, 4>& q, const std::array<double, 4>& sigma_px,
+                         double ends_corr, double common_sigma_px,
+                         Eigen::Matrix<double, 8, 8>* cov_px) {
   std::array<Vec2d, 4> normal;  // all outward or all inward, as the corners run
   for (std::size_t j = 0; j < 4; ++j) {
     const Vec2d d = q[(j + 1) % 4] - q[j];
@@ -271,8 +295,9 @@ bool TagCornerCovariance(const std::array<Vec2d, 4>& q, double sigma_px, double 
   }
   Eigen::Matrix<double, 8, 8> E = Eigen::Matrix<double, 8, 8>::Zero();  // the edges' end offsets
   for (int j = 0; j < 4; ++j) {
-    E(2 * j, 2 * j) = E(2 * j + 1, 2 * j + 1) = sigma_px * sigma_px;
-    E(2 * j, 2 * j + 1) = E(2 * j + 1, 2 * j) = ends_corr * sigma_px * sigma_px;
+    const double v = sigma_px[std::size_t(j)] * sigma_px[std::size_t(j)];
+    E(2 * j, 2 * j) = E(2 * j + 1, 2 * j + 1) = v;
+    E(2 * j, 2 * j + 1) = E(2 * j + 1, 2 * j) = ends_corr * v;
   }
   *cov_px = A * E * A.transpose() + common_sigma_px * common_sigma_px * u * u.transpose();
   return true;

@@ -297,5 +297,28 @@ TEST(Tags, ALinearCamerasCornersAreUnbiasedThroughItsOwnResponse) {
   EXPECT_GT(assumed, 0.15);
 }
 
+// The narrow-cell term of a tag's edge noise (tag_noise.h): the cells across each edge from the
+// corners, and each edge's own sigma in the corners' covariance.
+TEST(TagNoise, AnObliqueTagsNarrowCellsWidenItsEdgesAcrossThem) {
+  // 80 px wide, 16 px tall: cells 2 px across the long edges, 10 px across the short ones.
+  const std::array<Vec2d, 4> q = {Vec2d(0, 16), Vec2d(80, 16), Vec2d(80, 0), Vec2d(0, 0)};
+  const std::array<double, 4> cells = CellsAcrossEdges(q);
+  EXPECT_NEAR(cells[0], 2.0, 1e-12);   // corner 0 to 1: the bottom edge, 16 px from the top
+  EXPECT_NEAR(cells[1], 10.0, 1e-12);  // the right edge, 80 px from the left
+  EXPECT_NEAR(cells[2], 2.0, 1e-12);
+  EXPECT_NEAR(cells[3], 10.0, 1e-12);
+  EXPECT_NEAR(NarrowCellSigma(1.75, 0.25), 0.25, 1e-12);
+  EXPECT_GT(NarrowCellSigma(2.0, 0.25), 10 * NarrowCellSigma(10.0, 0.25));
+  // Per-edge sigmas: all equal is the scalar form; a wider edge widens its corners across it.
+  Eigen::Matrix<double, 8, 8> a, b, c;
+  ASSERT_TRUE(TagCornerCovariance(q, 0.05, -0.6, 0.002, &a));
+  ASSERT_TRUE(TagCornerCovariance(q, {0.05, 0.05, 0.05, 0.05}, -0.6, 0.002, &b));
+  EXPECT_LT((a - b).norm(), 1e-15);
+  ASSERT_TRUE(TagCornerCovariance(q, {0.2, 0.05, 0.05, 0.05}, -0.6, 0.002, &c));
+  EXPECT_NEAR(c(1, 1), 0.2 * 0.2 + 0.002 * 0.002, 1e-9);  // corner 0 across edge 0 (y)
+  EXPECT_NEAR(c(0, 0), a(0, 0), 1e-12);                   // along it: edge 3's
+  EXPECT_NEAR(c(5, 5), a(5, 5), 1e-12);                   // corner 2: edges 1 and 2
+}
+
 }  // namespace
 }  // namespace optikin::measure

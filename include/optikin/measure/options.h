@@ -33,6 +33,10 @@ struct TagOptions {
   // (Rendered tags are also seen ~0.005 px further from the image centre than they are, in
   // every frame: common to all tags, that is the joint estimator's polar bias, not a term here.)
   double sigma_full_frame_px = 0.4;  // corner sigma from full-frame (raw fisheye) detection
+  // An edge's extra sd where the code's cells across it are narrow [view px at 1.75 px cells;
+  // NarrowCellSigma]: measured on the randomised worlds, where oblique tags' corners erred
+  // 0.14-0.3 px RMS at 1.5-2.5 px cells, 0.07-0.09 at 2.5-3.5 (docs/measurements.md). 0: off.
+  double narrow_cell_sigma_px = 0.25;
 };
 
 // Colour markers: discs of a known colour, found by chromaticity near their prediction.

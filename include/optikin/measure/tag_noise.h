@@ -3,7 +3,9 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
+#include <cmath>
 
 #include "optikin/core/types.h"
 
@@ -20,5 +22,23 @@ namespace optikin::measure {
 // independent. False when two adjacent edges are within ~6 degrees of parallel.
 bool TagCornerCovariance(const std::array<Vec2d, 4>& corners_px, double sigma_px, double ends_corr,
                          double common_sigma_px, Eigen::Matrix<double, 8, 8>* cov_px);
+// The same with each edge's own `sigma_px[j]` (edge j from corner j to corner j + 1).
+bool TagCornerCovariance(const std::array<Vec2d, 4>& corners_px,
+                         const std::array<double, 4>& sigma_px, double ends_corr,
+                         double common_sigma_px, Eigen::Matrix<double, 8, 8>* cov_px);
+
+// The cells of a tag's code grid across each of its edges [px]: the distance from edge j's line
+// to the midpoint of the edge across from it, over the black square's 8 cells. A tag seen
+// obliquely has narrow cells across the edges nearly along the line of sight.
+std::array<double, 4> CellsAcrossEdges(const std::array<Vec2d, 4>& corners_px);
+
+// The sd [px] an edge's fitted line gains when the cells beside it are narrow: the blur of a
+// cell's width mixes the black border cell's and white border cell's neighbours into the
+// step (a bit of the code, what lies beyond the tag), and the fitted line follows them.
+// `a_px` at 1.75 px cells, falling as (1.75 / cell)^2.5 (docs/measurements.md, "Narrow cells").
+inline double NarrowCellSigma(double cell_px, double a_px) {
+  const double c = std::max(cell_px, 0.5);
+  return a_px * std::pow(1.75 / c, 2.5);
+}
 
 }  // namespace optikin::measure
