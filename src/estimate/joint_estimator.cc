@@ -26,6 +26,10 @@ using measure::MeasurementType;
 
 namespace {
 
+// A wheel's angle counts as known while its variance is under (0.1 rad)^2: a marker has set it
+// (docs/replay.md: the drift counts such frames).
+constexpr double kKnownWheelVariance = 0.01;
+
 // Ends a solve at its first rejected step (see the joint limits in Estimate).
 class StopAtRejectedStep : public ceres::IterationCallback {
  public:
@@ -145,6 +149,57 @@ struct JointEstimator::Impl {
     CoarseSearch(problem, x, todo, wheels, lower, upper);
   }
 
+  // At a start, once the axles and steering are placed: each wheel with a correction marker
+  // starts at the angle that puts its marker on the marker's bearing at this pose (the ray met
+  // with the wheel's cylinder; of the two ways round, the one whose marker lands nearer the
+  // bearing), on the 2 pi branch nearest its prior; then the markers join the problem.
+  void StartWheelsFromMarkers(const std::vector<const measure::Measurement*>& markers,
+                              const Eigen::VectorXd& var_prior, ceres::Problem* problem,
+                              Eigen::VectorXd* x, FrameStatus* st) const {
+    std::map<int, std::vector<PointObservation>> by_link;
+    KinematicsJacobian at(rover);
+    for (const measure::Measurement* m : markers) {
+      const auto w = wheel_joint_of_link.find(m->link);
+      const int s = rover.joint_state_index[std::size_t(w->second)];
+      const double radius = rover.links[std::size_t(m->link)].wheel->radius;
+      at.Update(x->data());
+      const kinematics::Rigid3d cam_from_link = rover.cam_from_mount * at.mount_from_link(m->link);
+      Vec3d p;
+      if (RayCylinder(cam_from_link, m->obs.bearing, radius, &p)) {
+        const double turn = std::atan2(p[2], p[1]) - std::atan2(m->p_in_link[2], m->p_in_link[1]);
+        double best = (*x)[s], best_err = 1e9;
+        for (const double sign : {1.0, -1.0}) {
+          Eigen::VectorXd trial = *x;
+          trial[s] = (*x)[s] + sign * turn;
+          at.Update(trial.data());
+          const Vec3d ray =
+              (rover.cam_from_mount * at.mount_from_link(m->link) * m->p_in_link).normalized();
+          const double err = std::acos(std::clamp(ray.dot(m->obs.bearing), -1.0, 1.0));
+          if (err < best_err) {
+            best_err = err;
+            best = trial[s];
+          }
+        }
+        // The branch nearest the prior's mean (a carried angle after a failure), when it knows
+        // the wheel to better than half a turn.
+        const double prior = (*x)[s];
+        if (std::sqrt(var_prior[s]) < kPi / 2)
+          best += 2 * kPi * std::round((prior - best) / (2 * kPi));
+        (*x)[s] = std::clamp(best, lower[std::size_t(s)], upper[std::size_t(s)]);
+      }
+      PointObservation o;
+      if (!MakeSphereObservation(m->obs, opt.correction_robust_scale, &o)) continue;
+      o.p_in_link = m->p_in_link;
+      by_link[m->link].push_back(o);
+      ++st->used[std::size_t(MeasurementType::kCorrectionMarker)];
+    }
+    auto kin = std::make_shared<KinematicsCache>(rover);
+    for (auto& [link, obs] : by_link)
+      problem->AddResidualBlock(
+          new LinkBearingsCost(kin, rover.cam_from_mount, link, std::move(obs), {}, false), nullptr,
+          x->data());
+  }
+
   StateEstimate Estimate(const measure::FrameMeasurements& frame) {
     StateEstimate out;
     out.timestamp_ns = frame.timestamp_ns;
@@ -163,8 +218,10 @@ struct JointEstimator::Impl {
     std::vector<int> reanchored;   // wheel states restarted from their marker (WheelAnchors)
     Eigen::VectorXd delta, sigma;  // the process: predicted motion and its sd, per state
     std::vector<int> by_others;    // wheels whose motion the other wheels set (their flow locked)
-    std::vector<bool> coarse(std::size_t(n), true);       // false: to search for at a start
-    std::vector<bool> marker_set(std::size_t(n), false);  // a correction marker set its start
+    std::vector<bool> coarse(std::size_t(n), true);          // false: to search for at a start
+    std::vector<bool> marker_set(std::size_t(n), false);     // a correction marker set its start
+    std::vector<const measure::Measurement*> start_markers;  // a start's, added once placed
+    std::vector<double> marker_sigma(std::size_t(n), 0);     // the marker's, where one set it
     ceres::Problem::Options popts;
     popts.enable_fast_removal = false;
     popts.disable_all_safety_checks = true;  // the blocks are built here, checked by tests
@@ -236,6 +293,14 @@ struct JointEstimator::Impl {
         const auto w = wheel_joint_of_link.find(m.link);
         if (w == wheel_joint_of_link.end()) continue;
         scale = opt.correction_robust_scale;
+        if (start) {
+          // At a start the marker's own angle was read in a pose not known yet (the measurer's
+          // prediction: a coarse search's, a knuckle-only axle's), a radian off at times; it
+          // joins the problem once the axles are placed, its angle read from its bearing then
+          // (StartWheelsFromMarkers).
+          start_markers.push_back(&m);
+          continue;
+        }
         // Start on the marker's 2 pi branch nearest the prediction, unless the marker and a
         // confident prediction disagree (then the robust loss decides).
         const int s = rover.joint_state_index[std::size_t(w->second)];
@@ -247,6 +312,7 @@ struct JointEstimator::Impl {
             x_prev[s] += branch - x[s];
           x[s] = branch;
           marker_set[std::size_t(s)] = true;
+          marker_sigma[std::size_t(s)] = m.wheel_angle_sigma;
         }
       } else {
         continue;
@@ -340,12 +406,35 @@ struct JointEstimator::Impl {
         const auto self = implied.find(j);
         bool keep = self != implied.end();
         if (keep) {
-          const double median = self->second, predicted = x[s] - x_prev[s];
-          const auto [agrees, against] = verdict.at(j);
+          const double median = self->second;
+          // The rotation the tracks are checked against: the prediction's. A marker that set
+          // the wheel this frame moved x by its correction of the angle, not by a rotation,
+          // unless the previous angle was known too (below).
+          double predicted = marker_set[std::size_t(s)] ? delta[s] : x[s] - x_prev[s];
+          auto [agrees, against] = verdict.at(j);
           const auto c = others.find(j);
-          keep = agrees || (!against && std::abs(median - predicted) <=
-                                            std::max(opt.flow_gate_sigmas * process_sigma[s],
-                                                     opt.flow_gate_min));
+          const int grousers =
+              rover.links[std::size_t(rover.joint_child_link[std::size_t(j)])].wheel->grousers;
+          const double prev_var = prev.covariance(s, s);
+          const bool marker_known =
+              marker_set[std::size_t(s)] && prev_var < kKnownWheelVariance && grousers > 0;
+          if (marker_known) {
+            predicted = x[s] - x_prev[s];
+            // The marker and the previous angle, both known, say how far the wheel turned: its
+            // tracks must agree, within a third of the tread's pattern (a lock at another shift
+            // is a whole pattern off; world 18 of the randomised worlds: 0.31 rad, one grouser,
+            // the frame after the first marker, while the wheel's speed was not known yet). The
+            // other wheels do not overrule that.
+            const double sd = std::sqrt(prev_var + std::pow(marker_sigma[std::size_t(s)], 2));
+            const double gate = std::max({opt.flow_gate_sigmas * sd, opt.flow_gate_min,
+                                          opt.wheel_consensus_period_share * 2 * kPi / grousers});
+            agrees = std::abs(median - predicted) <= gate;
+            against = false;
+          }
+          keep =
+              agrees || (!marker_known && !against &&
+                         std::abs(median - predicted) <=
+                             std::max(opt.flow_gate_sigmas * process_sigma[s], opt.flow_gate_min));
           if (!keep) ++st.flow_wheels_rejected;
           if (against) {
             // Its tracks locked onto the tread's pattern at another shift: this frame's motion
@@ -394,7 +483,10 @@ struct JointEstimator::Impl {
     }
     if (!start)
       problem.AddResidualBlock(new ProcessCost(delta, sigma), nullptr, x.data(), x_prev.data());
-    if (start) CoarseStart(&problem, points, coarse, &x);
+    if (start) {
+      CoarseStart(&problem, points, coarse, &x);
+      StartWheelsFromMarkers(start_markers, var_prior, &problem, &x, &st);
+    }
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
     so.max_num_iterations = opt.max_iterations;
@@ -510,6 +602,7 @@ struct JointEstimator::Impl {
     // the rover's acceleration: its speed scales with that of the wheels still observed (they
     // roll on the same ground; steering changes their ratios slowly).
     const Eigen::VectorXd velocity_before = velocity;
+    const std::vector<bool> known_before = velocity_known;
     for (int s = 0; s < n; ++s) {
       const std::size_t i = std::size_t(s);
       if (start) {
@@ -532,9 +625,12 @@ struct JointEstimator::Impl {
     }
     if (!start) {
       double before = 0, after = 0;
+      // Over the wheels whose speed was known before as well: one whose speed was not (0, a
+      // start) would make the rover seem to accelerate (world 18 of the randomised worlds: a
+      // carried wheel's speed doubled, 0.31 rad off two frames on with a sd of 0.04).
       for (int s = 0; s < n; ++s)
         if (kind[std::size_t(s)] == Kind::kWheel && out.observed[std::size_t(s)] &&
-            prev.observed[std::size_t(s)]) {
+            prev.observed[std::size_t(s)] && known_before[std::size_t(s)]) {
           before += velocity_before[s];
           after += velocity[s];
         }

@@ -91,7 +91,8 @@ struct Pipeline::Impl {
   std::size_t gating = 0;  // the method whose prediction gates the measuring
   measure::Measurer measurer;
   bool last_had_tags = false;
-  bool started = false;  // an estimate has been made: the start-up double measure is done
+  bool started = false;  // an estimate has been made: the start-up measures are done
+  static constexpr int kStartMeasurePasses = 2;  // measures from an estimate at start-up
 
   Impl(const io::RoverSetup& s, const PipelineOptions& o)
       : setup(s), opt(o), measurer(s.rover, s.camera, o.measure) {
@@ -161,10 +162,16 @@ struct Pipeline::Impl {
                                         have && !last_had_tags);
       if (!have && !started) {
         // Start-up: the full-frame tags place the axles; measure the frame again from there,
-        // so that it has colour markers and the treads are unrolled with the right geometry.
-        for (Method& m : methods) m.Estimate(r.measurements);
-        if (methods[gating].Predict(frame.timestamp_ns, &x)) {
+        // so that it has colour markers and the treads are unrolled with the right geometry,
+        // and once more from that estimate. The full-frame corners (0.4 px) can leave an axle
+        // seen only through its knuckles far enough off that a tread is unrolled where a tag
+        // plate lies, and its patch taken for the wheel's marker (world 13 of the randomised
+        // worlds: a front wheel a radian off with a sd of 0.08 rad, docs/estimation.md).
+        for (int pass = 0; pass < kStartMeasurePasses; ++pass) {
+          for (Method& m : methods) m.Estimate(r.measurements);
+          if (!methods[gating].Predict(frame.timestamp_ns, &x)) break;
           for (Method& m : methods) m.Reset();
+          measurer.Reset();  // the same frame again: no flow from it to itself
           r.measurements = measurer.Measure(frame.image, frame.timestamp_ns, x.data());
         }
       }

@@ -119,7 +119,7 @@ TEST(WheelAnchors, AWheelPinnedWrongIsReanchoredWhenItsMarkersDisagreeTwoPassesI
     const double err = WheelError(f, k, fl);
     EXPECT_LT(std::abs(err), 3 * f.sigma(fl) + 1e-3) << "frame " << k;
     if (k >= at + 2) {
-      EXPECT_LT(std::abs(err), 0.01) << "frame " << k;
+      EXPECT_LT(std::abs(err), 0.03) << "frame " << k;  // (the marker: 0.5 px of noise)
     }
   }
   std::printf("wheel_fl re-anchored at frame %d: %.3f rad off before, %.4f after (sigma %.4f)\n",
@@ -162,6 +162,42 @@ TEST(WheelAnchors, AWheelsFirstMarkerAfterFlowAloneDoesNotSetItSpinning) {
     EXPECT_LT(std::abs(std::remainder(WheelError(e[std::size_t(k)], k, fl, t0), 2 * kPi)), 0.01)
         << "frame " << k;
   EXPECT_EQ(Reanchored(e), 0);
+}
+
+// At a start, a correction marker's own angle was read in the measurer's prediction, which a
+// start's is not to be trusted with (an axle placed by a coarse search, a tread unrolled where
+// a plate lies): the joint method reads the angle from the marker's bearing once the axles are
+// placed. A marker whose reported angle is 2.5 rad off but whose bearing is true starts its
+// wheel right; started from the reported angle, the solve stayed there (10 of the 10 frames
+// tried; a radian off it still found its way back).
+TEST(WheelAnchors, AStartReadsAWheelsAngleFromItsMarkersBearing) {
+  const kinematics::RoverModel& rover = AnchorRig().rover;
+  const int fl = rover.StateIndex("wheel_fl"), link = rover.LinkIndex("wheel_fl");
+  ProjectOptions po;
+  po.sigma_px = 0.2;
+  po.flow = false;
+  std::mt19937_64 rng(5);
+  int tried = 0;
+  for (int k = 0; k < 40; ++k) {
+    const std::vector<double> x = StateAt(0.1 * k);
+    measure::FrameMeasurements f =
+        Project(rover, AnchorRig().camera, x, nullptr, k * kAnchorPeriod, 0, po, rng);
+    bool has = false;
+    for (measure::Measurement& m : f.measurements)
+      if (m.type == MeasurementType::kCorrectionMarker && m.link == link) {
+        m.wheel_angle = std::fmod(m.wheel_angle + 2.5, 2 * kPi);  // read in a wrong pose
+        has = true;
+      }
+    if (!has) continue;
+    ++tried;
+    JointEstimator est(rover);
+    const StateEstimate e = est.Estimate(f);
+    ASSERT_TRUE(e.status.estimated);
+    const double err = std::remainder(WheelError(e, k, fl), 2 * kPi);
+    EXPECT_LT(std::abs(err), 0.03) << "frame " << k;  // (the marker: 0.5 px of noise)
+    EXPECT_LT(std::sqrt(e.covariance(fl, fl)), 0.05);
+  }
+  EXPECT_GE(tried, 3);
 }
 
 }  // namespace
