@@ -2,6 +2,8 @@
 ---
 # optikin's default rover camera: a ~190 degree Kannala-Brandt fisheye (cv::fisheye model),
 # 1280 x 1024 px, looking down from the mast. OpenCV FileStorage layout (docs/camera-formats.md).
+# The renderer encodes its frames with gamma 2.2 (docs/camera-formats.md, "The response").
+response: gamma 2.2
 image_width: 1280
 image_height: 1024
 fisheye_model: 1

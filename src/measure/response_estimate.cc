@@ -374,12 +374,12 @@ struct ResponseEstimator::Impl {
     } else if (root >= kDefaultGamma - tol - kCustomGammaMargin) {
       // Gamma-encoded. Above ~2 the edges' cost is flat and the renderer's sub-pixel samples
       // alone move the fitted exponent by 0.1-0.6 (docs/camera-formats.md): they do not tell
-      // gamma 2.2 from sRGB or 2.6, whose corners differ little.
-      e.response = Gamma(kDefaultGamma);
-      why = std::abs(root - kDefaultGamma) <= tol
-                ? "consistent with optikin's default, gamma 2.2"
-                : "gamma-encoded: gamma 2.2 (the edges do not tell it from sRGB or a gamma up "
-                  "to ~3)";
+      // sRGB from a plain gamma of 2.2-2.6. sRGB is what most cameras' pipelines encode, and on
+      // the randomised worlds a gamma camera read as sRGB fared better than an sRGB one read
+      // as gamma 2.2 (world 16: its knuckle-only front axle lost at 2.1-2.2, kept at 2.3-2.4
+      // and sRGB).
+      e.response.curve = camera::Response::Curve::kSrgb;
+      why = "srgb (gamma-encoded; the edges do not tell sRGB from a gamma of 2.2-2.6)";
     } else {
       e.response = Gamma(std::round(root * 100) / 100);
       why = camera::ResponseName(e.response);

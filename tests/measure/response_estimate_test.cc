@@ -45,11 +45,12 @@ TEST(ResponseEstimate, ALinearCameraIsToldLinear) {
   EXPECT_GE(e.edges, 12);
 }
 
-TEST(ResponseEstimate, AGammaCameraKeepsTheDefault) {
+// A gamma 2.2 camera and an sRGB one are both gamma-encoded: the edges do not tell them apart
+// (nor the corners much), and sRGB, what most pipelines encode, is taken for both; never linear.
+TEST(ResponseEstimate, AGammaCameraIsToldGammaEncoded) {
   const ResponseEstimate e = EstimateFromRenders(camera::ParseResponse("gamma 2.2"));
   ASSERT_TRUE(e.ok) << e.summary;
-  EXPECT_EQ(e.response.curve, camera::Response::Curve::kGamma) << e.summary;
-  EXPECT_DOUBLE_EQ(e.response.gamma, 2.2);
+  EXPECT_EQ(e.response.curve, camera::Response::Curve::kSrgb) << e.summary;
   EXPECT_FALSE(e.response.specified);  // the frames', not the file's
   // The renderer's 3 x 3 samples per tag-edge pixel pull the fitted exponent up (measured
   // 2.46-2.87 on the default rover's renders); with 8 x 8 it is 2.31 on the short preset.
@@ -57,12 +58,10 @@ TEST(ResponseEstimate, AGammaCameraKeepsTheDefault) {
   EXPECT_LT(e.gamma, 3.2);
 }
 
-// An sRGB camera is gamma-encoded: the edges do not tell sRGB from gamma 2.2 (nor need to: their
-// corners differ little), but never take it for linear.
-TEST(ResponseEstimate, AnSrgbCameraIsNotTakenForLinear) {
+TEST(ResponseEstimate, AnSrgbCameraIsToldGammaEncoded) {
   const ResponseEstimate e = EstimateFromRenders(camera::ParseResponse("srgb"));
   ASSERT_TRUE(e.ok) << e.summary;
-  EXPECT_NE(e.response.curve, camera::Response::Curve::kLinear) << e.summary;
+  EXPECT_EQ(e.response.curve, camera::Response::Curve::kSrgb) << e.summary;
   EXPECT_GT(e.gamma, 1.8);
 }
 

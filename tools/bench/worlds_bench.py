@@ -8,8 +8,11 @@ drift and whole wheel turns lost, against issue 25's targets (which hold for the
 
   python3 tools/bench/worlds_bench.py [--optikin build/optikin] [--seeds 1-20] [--duration 40]
                                       [--preset short] [--work /tmp/optikin_worlds] [--json F]
+                                      [--estimate-response]
 
 Logs already rendered under --work are reused (delete the folder to re-render).
+--estimate-response estimates each world with its camera file less the `response` key, as a user
+who never wrote one would: optikin then reads the response from the frames.
 """
 import argparse
 import json
@@ -59,9 +62,21 @@ def world(args, seed):
         run([args.optikin, "synth", "--preset", args.preset, "--duration", str(args.duration),
              "--randomise", str(seed), "--threads", str(args.threads), "--out", log],
             log + ".synth.txt")
+    if args.estimate_response:
+        # The camera file as a user might write it, without the response: optikin estimates it
+        # from the frames (docs/camera-formats.md); its own estimates go beside the others.
+        est = log + "_estimate_noresponse"
+        cam = os.path.join(log, "camera_noresponse.yaml")
+        with open(os.path.join(log, "camera.yaml")) as f:
+            lines = [l for l in f if not l.startswith("response")]
+        with open(cam, "w") as f:
+            f.writelines(lines)
     if not os.path.exists(os.path.join(est, "truth_summary.json")):
         subprocess.run(["rm", "-rf", est])
-        run([args.optikin, "estimate", log, "--method", "both", "--out", est], log + ".est.txt")
+        cmd = [args.optikin, "estimate", log, "--method", "both", "--out", est]
+        if args.estimate_response:
+            cmd += ["--camera", cam]
+        run(cmd, log + (".est_noresponse.txt" if args.estimate_response else ".est.txt"))
     with open(os.path.join(est, "truth_summary.json")) as f:
         summary = json.load(f)
     info = {}
@@ -93,6 +108,9 @@ def main():
     p.add_argument("--threads", type=int, default=os.cpu_count() or 2)
     p.add_argument("--work", default="/tmp/optikin_worlds")
     p.add_argument("--json", help="write every figure here")
+    p.add_argument("--estimate-response", action="store_true",
+                   help="estimate with each world's camera file less its response key "
+                        "(optikin estimates the response from the frames)")
     args = p.parse_args()
     os.makedirs(args.work, exist_ok=True)
     seeds = parse_seeds(args.seeds)
