@@ -3,9 +3,12 @@
 #include <ceres/manifold.h>
 #include <ceres/solver.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "optikin/core/types.h"
+#include "optikin/estimate/costs.h"
+#include "optikin/estimate/kinematics_jacobian.h"
 
 namespace optikin::estimate {
 
@@ -51,6 +54,30 @@ void CoarseSearch(ceres::Problem* problem, Eigen::VectorXd* x, const std::vector
     problem->SetManifold(x->data(), nullptr);
   }
   *x = best_x;
+}
+
+bool WheelAngleFromMarker(const kinematics::RoverModel& rover, const Eigen::VectorXd& x, int s,
+                          int link, const Vec3d& bearing, const Vec3d& p_in_link, double* angle) {
+  KinematicsJacobian at(rover);
+  at.Update(x.data());
+  Vec3d p;
+  if (!RayCylinder(rover.cam_from_mount * at.mount_from_link(link), bearing,
+                   rover.links[std::size_t(link)].wheel->radius, &p))
+    return false;
+  const double turn = std::atan2(p[2], p[1]) - std::atan2(p_in_link[2], p_in_link[1]);
+  double best_err = 1e9;
+  for (const double sign : {1.0, -1.0}) {
+    Eigen::VectorXd trial = x;
+    trial[s] = x[s] + sign * turn;
+    at.Update(trial.data());
+    const Vec3d ray = (rover.cam_from_mount * at.mount_from_link(link) * p_in_link).normalized();
+    const double err = std::acos(std::clamp(ray.dot(bearing), -1.0, 1.0));
+    if (err < best_err) {
+      best_err = err;
+      *angle = trial[s];
+    }
+  }
+  return true;
 }
 
 }  // namespace optikin::estimate

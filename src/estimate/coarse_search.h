@@ -7,6 +7,8 @@
 
 #include <Eigen/Core>
 #include <vector>
+#include "optikin/core/types.h"
+#include "optikin/kinematics/rover_model.h"
 
 namespace optikin::estimate {
 
@@ -18,5 +20,12 @@ namespace optikin::estimate {
 void CoarseSearch(ceres::Problem* problem, Eigen::VectorXd* x, const std::vector<int>& search,
                   const std::vector<int>& held, const std::vector<double>& lower,
                   const std::vector<double>& upper);
+
+// The angle of wheel state `s` (its link `link`) that puts the wheel's point `p_in_link` (a
+// correction marker's centre) on `bearing` (camera frame) with the other states at `x`: the ray
+// met with the wheel's cylinder gives how far round the point is; of the two ways round, the
+// one whose point then lands nearer the bearing. False when the ray misses the cylinder.
+bool WheelAngleFromMarker(const kinematics::RoverModel& rover, const Eigen::VectorXd& x, int s,
+                          int link, const Vec3d& bearing, const Vec3d& p_in_link, double* angle);
 
 }  // namespace optikin::estimate

@@ -11,6 +11,7 @@
 #include <map>
 #include <optional>
 
+#include "bounded_solve.h"
 #include "coarse_search.h"
 #include "joint_covariance.h"
 #include "optikin/core/error.h"
@@ -29,15 +30,6 @@ namespace {
 // A wheel's angle counts as known while its variance is under (0.1 rad)^2: a marker has set it
 // (docs/replay.md: the drift counts such frames).
 constexpr double kKnownWheelVariance = 0.01;
-
-// Ends a solve at its first rejected step (see the joint limits in Estimate).
-class StopAtRejectedStep : public ceres::IterationCallback {
- public:
-  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
-    return summary.iteration > 0 && !summary.step_is_successful ? ceres::SOLVER_ABORT
-                                                                : ceres::SOLVER_CONTINUE;
-  }
-};
 
 enum class Kind { kAngle, kLength, kWheel };
 
@@ -150,36 +142,18 @@ struct JointEstimator::Impl {
   }
 
   // At a start, once the axles and steering are placed: each wheel with a correction marker
-  // starts at the angle that puts its marker on the marker's bearing at this pose (the ray met
-  // with the wheel's cylinder; of the two ways round, the one whose marker lands nearer the
-  // bearing), on the 2 pi branch nearest its prior; then the markers join the problem.
+  // starts at the angle that puts its marker on the marker's bearing at this pose
+  // (WheelAngleFromMarker), on the 2 pi branch nearest its prior; then the markers join the
+  // problem.
   void StartWheelsFromMarkers(const std::vector<const measure::Measurement*>& markers,
                               const Eigen::VectorXd& var_prior, ceres::Problem* problem,
                               Eigen::VectorXd* x, FrameStatus* st) const {
     std::map<int, std::vector<PointObservation>> by_link;
-    KinematicsJacobian at(rover);
     for (const measure::Measurement* m : markers) {
       const auto w = wheel_joint_of_link.find(m->link);
       const int s = rover.joint_state_index[std::size_t(w->second)];
-      const double radius = rover.links[std::size_t(m->link)].wheel->radius;
-      at.Update(x->data());
-      const kinematics::Rigid3d cam_from_link = rover.cam_from_mount * at.mount_from_link(m->link);
-      Vec3d p;
-      if (RayCylinder(cam_from_link, m->obs.bearing, radius, &p)) {
-        const double turn = std::atan2(p[2], p[1]) - std::atan2(m->p_in_link[2], m->p_in_link[1]);
-        double best = (*x)[s], best_err = 1e9;
-        for (const double sign : {1.0, -1.0}) {
-          Eigen::VectorXd trial = *x;
-          trial[s] = (*x)[s] + sign * turn;
-          at.Update(trial.data());
-          const Vec3d ray =
-              (rover.cam_from_mount * at.mount_from_link(m->link) * m->p_in_link).normalized();
-          const double err = std::acos(std::clamp(ray.dot(m->obs.bearing), -1.0, 1.0));
-          if (err < best_err) {
-            best_err = err;
-            best = trial[s];
-          }
-        }
+      double best = 0;
+      if (WheelAngleFromMarker(rover, *x, s, m->link, m->obs.bearing, m->p_in_link, &best)) {
         // The branch nearest the prior's mean (a carried angle after a failure), when it knows
         // the wheel to better than half a turn.
         const double prior = (*x)[s];
@@ -381,26 +355,8 @@ struct JointEstimator::Impl {
       // shift; a wheel slipping against the others is neither, and keeps its flow). Acted on
       // only while at least two wheels are with the others: when most disagree (a turn of more
       // than a spacing a frame, where every wheel's search is in doubt) they cannot say.
-      std::map<int, std::pair<bool, bool>> verdict;
-      int with_others = 0;
-      for (const auto& [j, median] : implied) {
-        const auto c = others.find(j);
-        const int grousers =
-            rover.links[std::size_t(rover.joint_child_link[std::size_t(j)])].wheel->grousers;
-        bool agrees = false, against = false;
-        if (c != others.end() && grousers > 0) {
-          const double period = 2 * kPi / grousers, d = median - c->second;
-          const double turns = std::round(d / period);
-          agrees =
-              std::abs(d) <= std::max(opt.wheel_consensus_period_share * period, opt.flow_gate_min);
-          against = !agrees && turns != 0 &&
-                    std::abs(d - turns * period) <= 0.2 * period + 0.1 * std::abs(c->second);
-        }
-        verdict[j] = {agrees, against};
-        with_others += agrees;
-      }
-      if (with_others < 2)
-        for (auto& [j, v] : verdict) v = {false, false};
+      std::map<int, std::pair<bool, bool>> verdict = ConsensusVerdicts(
+          rover, implied, others, opt.wheel_consensus_period_share, opt.flow_gate_min);
       for (auto it = tracks.begin(); it != tracks.end();) {
         const int j = it->first, s = rover.joint_state_index[std::size_t(j)];
         const auto self = implied.find(j);
@@ -487,46 +443,9 @@ struct JointEstimator::Impl {
       CoarseStart(&problem, points, coarse, &x);
       StartWheelsFromMarkers(start_markers, var_prior, &problem, &x, &st);
     }
-    ceres::Solver::Options so;
-    so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-    so.max_num_iterations = opt.max_iterations;
-    so.function_tolerance = 1e-6;
-    so.gradient_tolerance = 1e-12;
-    so.parameter_tolerance = 1e-8;
-    so.num_threads = 1;
-    so.logging_type = ceres::SILENT;
-    // The start is the prediction, near the solution: let the first steps be Gauss-Newton.
-    so.initial_trust_region_radius = 1e8;
-    ceres::Solver::Summary summary;
     const auto t_solve = std::chrono::steady_clock::now();
-    // Joint limits. With bounds, Ceres' trust region projects every step and line-searches along
-    // it, evaluating each Jacobian twice: 1.5x the solve time, while the limits rarely bind. So
-    // the solve runs without them first, and a solution inside the limits is the bounded
-    // problem's solution too. It is redone from the same start with the limits as bounds when
-    // the solution is outside them, and also as soon as a step is rejected: the prediction was
-    // far from the solution (a start, a wheel whose speed is not known yet), and there the
-    // bounded solver's line search finds it in a third of the iterations.
-    const Eigen::VectorXd x_start = x, x_prev_start = x_prev;
-    StopAtRejectedStep stop_at_rejected_step;
-    so.callbacks.push_back(&stop_at_rejected_step);
-    ceres::Solve(so, &problem, &summary);
-    so.callbacks.clear();
-    bool outside = summary.termination_type == ceres::USER_FAILURE;
-    for (int s = 0; s < n; ++s)
-      outside = outside || x[s] < lower[std::size_t(s)] || x[s] > upper[std::size_t(s)];
-    if (outside) {
-      x = x_start;
-      x_prev = x_prev_start;
-      for (int s = 0; s < n; ++s) {
-        if (std::isfinite(lower[std::size_t(s)]))
-          problem.SetParameterLowerBound(x.data(), s, lower[std::size_t(s)]);
-        if (std::isfinite(upper[std::size_t(s)]))
-          problem.SetParameterUpperBound(x.data(), s, upper[std::size_t(s)]);
-      }
-      ceres::Solve(so, &problem, &summary);
-      for (int s = 0; s < n; ++s)
-        st.at_limit = st.at_limit || x[s] <= lower[std::size_t(s)] || x[s] >= upper[std::size_t(s)];
-    }
+    const ceres::Solver::Summary summary =
+        SolveWithinLimits(&problem, &x, &x_prev, lower, upper, opt.max_iterations, &st.at_limit);
     const auto t_cov = std::chrono::steady_clock::now();
     st.solve_ms = std::chrono::duration<double, std::milli>(t_cov - t_solve).count();
     st.iterations = int(summary.iterations.size()) - 1;

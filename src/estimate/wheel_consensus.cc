@@ -101,4 +101,30 @@ std::map<int, double> ConsensusRotations(const kinematics::RoverModel& rover,
   return out;
 }
 
+std::map<int, std::pair<bool, bool>> ConsensusVerdicts(const kinematics::RoverModel& rover,
+                                                       const std::map<int, double>& implied,
+                                                       const std::map<int, double>& others,
+                                                       double period_share, double min_gate) {
+  std::map<int, std::pair<bool, bool>> verdict;
+  int with_others = 0;
+  for (const auto& [j, median] : implied) {
+    const auto c = others.find(j);
+    const int grousers =
+        rover.links[std::size_t(rover.joint_child_link[std::size_t(j)])].wheel->grousers;
+    bool agrees = false, against = false;
+    if (c != others.end() && grousers > 0) {
+      const double period = 2 * kPi / grousers, d = median - c->second;
+      const double turns = std::round(d / period);
+      agrees = std::abs(d) <= std::max(period_share * period, min_gate);
+      against = !agrees && turns != 0 &&
+                std::abs(d - turns * period) <= 0.2 * period + 0.1 * std::abs(c->second);
+    }
+    verdict[j] = {agrees, against};
+    with_others += agrees;
+  }
+  if (with_others < 2)
+    for (auto& [j, v] : verdict) v = {false, false};
+  return verdict;
+}
+
 }  // namespace optikin::estimate

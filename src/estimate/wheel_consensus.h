@@ -8,6 +8,7 @@
 #pragma once
 
 #include <map>
+#include <utility>
 #include <vector>
 
 #include "optikin/estimate/costs.h"
@@ -32,5 +33,17 @@ std::map<int, double> ImpliedRotations(const kinematics::RoverModel& rover,
 std::map<int, double> ConsensusRotations(const kinematics::RoverModel& rover,
                                          const KinematicsJacobian& at_guess,
                                          const std::map<int, double>& implied);
+
+// Per wheel joint of `implied`: whether its rotation agrees with the one the others imply
+// (`others`: within `period_share` of the tread's pattern, a grouser spacing, and at least
+// `min_gate` [rad]) and whether it is against them (a whole number of spacings off, within a
+// fifth of a spacing and a tenth of their rotation: a lock onto the pattern at another shift; a
+// wheel slipping against the others is neither). Both false for every wheel unless at least
+// two agree: when most disagree (a turn of more than a spacing a frame, where every wheel's
+// search is in doubt) they cannot say.
+std::map<int, std::pair<bool, bool>> ConsensusVerdicts(const kinematics::RoverModel& rover,
+                                                       const std::map<int, double>& implied,
+                                                       const std::map<int, double>& others,
+                                                       double period_share, double min_gate);
 
 }  // namespace optikin::estimate

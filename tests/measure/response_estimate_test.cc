@@ -47,22 +47,17 @@ TEST(ResponseEstimate, ALinearCameraIsToldLinear) {
 
 // A gamma 2.2 camera and an sRGB one are both gamma-encoded: the edges do not tell them apart
 // (nor the corners much), and sRGB, what most pipelines encode, is taken for both; never linear.
-TEST(ResponseEstimate, AGammaCameraIsToldGammaEncoded) {
-  const ResponseEstimate e = EstimateFromRenders(camera::ParseResponse("gamma 2.2"));
-  ASSERT_TRUE(e.ok) << e.summary;
-  EXPECT_EQ(e.response.curve, camera::Response::Curve::kSrgb) << e.summary;
-  EXPECT_FALSE(e.response.specified);  // the frames', not the file's
-  // The renderer's 3 x 3 samples per tag-edge pixel pull the fitted exponent up (measured
-  // 2.46-2.87 on the default rover's renders); with 8 x 8 it is 2.31 on the short preset.
-  EXPECT_GT(e.gamma, 1.8);
-  EXPECT_LT(e.gamma, 3.2);
-}
-
-TEST(ResponseEstimate, AnSrgbCameraIsToldGammaEncoded) {
-  const ResponseEstimate e = EstimateFromRenders(camera::ParseResponse("srgb"));
-  ASSERT_TRUE(e.ok) << e.summary;
-  EXPECT_EQ(e.response.curve, camera::Response::Curve::kSrgb) << e.summary;
-  EXPECT_GT(e.gamma, 1.8);
+// The renderer's 3 x 3 samples per tag-edge pixel pull the fitted exponent up (measured
+// 2.46-2.87 on the default rover's renders); with 8 x 8 it is 2.31 on the short preset.
+TEST(ResponseEstimate, GammaAndSrgbCamerasAreToldGammaEncoded) {
+  for (const char* curve : {"gamma 2.2", "srgb"}) {
+    const ResponseEstimate e = EstimateFromRenders(camera::ParseResponse(curve));
+    ASSERT_TRUE(e.ok) << e.summary;
+    EXPECT_EQ(e.response.curve, camera::Response::Curve::kSrgb) << curve << ": " << e.summary;
+    EXPECT_FALSE(e.response.specified);  // the frames', not the file's
+    EXPECT_GT(e.gamma, 1.8) << curve;
+    EXPECT_LT(e.gamma, 3.2) << curve;
+  }
 }
 
 // Between linear and the gamma cameras an exponent of its own is taken.

@@ -1,0 +1,28 @@
+// The per-frame problem solved within the joint limits, at the cost of an unbounded solve when
+// the limits do not bind (docs/estimation.md).
+#pragma once
+
+#include <ceres/problem.h>
+#include <ceres/solver.h>
+
+#include <Eigen/Core>
+#include <vector>
+
+namespace optikin::estimate {
+
+// Solves `problem` for its state blocks `x` and `x_prev` (x_prev may be a block of no residual;
+// both are restored for the bounded retry) with at most `max_iterations`, x within
+// [lower, upper] per state. With bounds, Ceres' trust region projects every step and
+// line-searches along it, evaluating each Jacobian twice: 1.5x the solve time, while the limits
+// rarely bind. So the solve runs without them first, and a solution inside the limits is the
+// bounded problem's solution too. It is redone from the same start with the limits as bounds
+// when the solution is outside them, and also as soon as a step is rejected: the start was far
+// from the solution (a start, a wheel whose speed is not known yet), and there the bounded
+// solver's line search finds it in a third of the iterations. `at_limit` is set when the
+// bounded solution lies on a limit.
+ceres::Solver::Summary SolveWithinLimits(ceres::Problem* problem, Eigen::VectorXd* x,
+                                         Eigen::VectorXd* x_prev, const std::vector<double>& lower,
+                                         const std::vector<double>& upper, int max_iterations,
+                                         bool* at_limit);
+
+}  // namespace optikin::estimate
