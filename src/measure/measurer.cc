@@ -103,7 +103,7 @@ struct Measurer::Impl {
       });
     } else if (opt.tags) {
       if (!predicted || full_frame)
-        tags.DetectFullFrame(rgb, &fm);
+        tags.DetectFullFrame(rgb, &fm, !predicted);
       else
         tags.Track(rgb, poses, &fm);
       times.tags_ms = MsSince(&t0);

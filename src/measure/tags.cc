@@ -71,37 +71,61 @@ void TagMeasurer::AddCorner(const TagInfo& t, int k, const Vec3d& bearing, const
   out->push_back(m);
 }
 
-void TagMeasurer::DetectFullFrame(const cv::Mat& rgb, FrameMeasurements* fm) {
+void TagMeasurer::DetectFullFrame(const cv::Mat& rgb, FrameMeasurements* fm, bool start) {
   // Detect in linear intensity: anti-aliased edges in gamma-encoded values pull the fitted
   // lines (docs/measurements.md).
   cv::cvtColor(rgb, grey_lin_, cv::COLOR_RGB2GRAY);
   cv::LUT(grey_lin_, cv::Mat(1, 256, CV_8U, const_cast<std::uint8_t*>(lin_.lut8.data())),
           grey_lin_);
-  image_u8_t im{grey_lin_.cols, grey_lin_.rows, int(grey_lin_.step), grey_lin_.data};
-  zarray_t* found = apriltag_detector_detect(detector_, &im);
-  for (int i = 0; i < zarray_size(found); ++i) {
-    apriltag_detection_t* d;
-    zarray_get(found, i, &d);
-    const auto it = tag_by_id_.find(d->id);
-    if (it == tag_by_id_.end() || d->hamming > 1) {
-      ++fm->tags_rejected;
-      continue;
+  std::vector<bool> found_tag(tags_.size(), false);
+  std::size_t n_found = 0;
+  // One pass of libapriltag on `im` (its pixels `scale` times the camera's), quads found at
+  // 1/`decimate`; the rover's tags not found yet are added.
+  auto detect = [&](const cv::Mat& im_mat, double scale, double decimate) {
+    detector_->quad_decimate = float(decimate);
+    image_u8_t im{im_mat.cols, im_mat.rows, int(im_mat.step), im_mat.data};
+    zarray_t* found = apriltag_detector_detect(detector_, &im);
+    for (int i = 0; i < zarray_size(found); ++i) {
+      apriltag_detection_t* d;
+      zarray_get(found, i, &d);
+      const auto it = tag_by_id_.find(d->id);
+      if (it == tag_by_id_.end() || d->hamming > 1) {
+        ++fm->tags_rejected;
+        continue;
+      }
+      if (found_tag[it->second]) continue;
+      found_tag[it->second] = true;
+      ++n_found;
+      const TagInfo& t = tags_[it->second];
+      for (int k = 0; k < 4; ++k) {
+        // libapriltag's pixel centres at +0.5; the scaled image's pixel x_up is the camera's
+        // (x_up + 0.5) / scale - 0.5 (cv::resize).
+        const Vec2d uv(d->p[k][0] / scale - 0.5, d->p[k][1] / scale - 0.5);
+        camera::BearingMeasurement b;
+        if (!FromPixel(cam_, uv, opt_.sigma_full_frame_px, &b)) continue;
+        AddCorner(t, k, b.bearing, b.cov_tangent, &fm->measurements);
+      }
     }
-    const TagInfo& t = tags_[it->second];
-    for (int k = 0; k < 4; ++k) {
-      const Vec2d uv(d->p[k][0] - 0.5, d->p[k][1] - 0.5);  // libapriltag: centres at +0.5
-      camera::BearingMeasurement b;
-      if (!FromPixel(cam_, uv, opt_.sigma_full_frame_px, &b)) continue;
-      AddCorner(t, k, b.bearing, b.cov_tangent, &fm->measurements);
-    }
+    apriltag_detections_destroy(found);
+  };
+  detect(grey_lin_, 1, std::max(1, opt_.full_frame_decimate));
+  // At start-up, a tag missed is a link the estimator cannot place: look again at full
+  // resolution, then upsampled (small or oblique tags, ~1 px cells, are found only there:
+  // docs/measurements.md). Once, so the cost (~0.2 s at 800 x 600) is paid once.
+  if (start && n_found < tags_.size() && opt_.full_frame_decimate > 1) detect(grey_lin_, 1, 1);
+  if (start && n_found < tags_.size() && opt_.start_upsample > 1) {
+    cv::resize(grey_lin_, grey_up_, cv::Size(), opt_.start_upsample, opt_.start_upsample,
+               cv::INTER_LINEAR);
+    detect(grey_up_, opt_.start_upsample, 1);
   }
-  apriltag_detections_destroy(found);
+  detector_->quad_decimate = float(std::max(1, opt_.full_frame_decimate));
   fm->full_frame_tags = true;
 }
 
-bool TagMeasurer::Emit(const TagInfo& t, const VirtualView& v, const std::array<Vec3d, 4>& pred,
-                       const std::array<Vec2d, 4>& q, double contrast, double floor_px,
-                       double ends_corr, double common_sigma, FrameMeasurements* fm) const {
+bool TagMeasurer::Emit(const TagInfo& t, const VirtualView& v, double up,
+                       const std::array<Vec3d, 4>& pred, const std::array<Vec2d, 4>& q,
+                       double contrast, double floor_px, double ends_corr, double common_sigma,
+                       FrameMeasurements* fm) const {
   std::array<Vec3d, 4> rays;
   for (int k = 0; k < 4; ++k) {
     rays[std::size_t(k)] = v.Ray(q[std::size_t(k)][0], q[std::size_t(k)][1]);
@@ -110,12 +134,14 @@ bool TagMeasurer::Emit(const TagInfo& t, const VirtualView& v, const std::array<
     cam_.Project(pred[std::size_t(k)], &b);
     if (!((a - b).norm() <= opt_.gate_px)) return false;
   }
-  const double sigma = CornerSigma(contrast, (q[0] - q[1]).norm(), floor_px);
+  // Noise in the fisheye's pixels (the view's divided by `up`), then in the view's.
+  const double sigma = CornerSigma(contrast, (q[0] - q[1]).norm() / up, floor_px);
   // Each edge's own: wider where the cells across it are narrow (an oblique tag).
   const std::array<double, 4> cells = CellsAcrossEdges(q);
   std::array<double, 4> edge_sigma;
   for (std::size_t j = 0; j < 4; ++j)
-    edge_sigma[j] = std::hypot(sigma, NarrowCellSigma(cells[j], opt_.narrow_cell_sigma_px));
+    edge_sigma[j] =
+        up * std::hypot(sigma, NarrowCellSigma(cells[j] / up, opt_.narrow_cell_sigma_px));
   // View pixels -> tangent plane at each corner's bearing.
   std::array<Mat2d, 4> M;
   for (int k = 0; k < 4; ++k) {
@@ -130,7 +156,7 @@ bool TagMeasurer::Emit(const TagInfo& t, const VirtualView& v, const std::array<
   // The corners share edges: their covariance from the edges' lines, in view pixels.
   Eigen::Matrix<double, 8, 8> C;
   const bool lines = (ends_corr != 0 || common_sigma != 0) &&
-                     TagCornerCovariance(q, edge_sigma, ends_corr, common_sigma, &C);
+                     TagCornerCovariance(q, edge_sigma, ends_corr, up * common_sigma, &C);
   for (int k = 0; k < 4; ++k) {
     const std::size_t i = std::size_t(k), i1 = std::size_t((k + 1) % 4),
                       i2 = std::size_t((k + 2) % 4);
@@ -171,6 +197,20 @@ void TagMeasurer::Track(const cv::Mat& rgb, const std::vector<Rigid3d>& poses,
       if (in_front) half = std::max({half, std::abs(p.x() / p.z()), std::abs(p.y() / p.z())});
     }
     if (!in_front) continue;  // a tag spanning half the sphere: no pinhole view holds it
+    // A tag whose cells are narrow at the fisheye's resolution is seen in a finer view: the
+    // detector finds no quad where a cell is ~1 px (its gradients cluster too few pixels), yet
+    // decodes the same tag upsampled 2x (world 6 of the randomised worlds: knuckle tags with
+    // 1.1 px cells never found). The information is the fisheye's: noise stays in its pixels.
+    double up = 1;
+    {
+      std::array<Vec2d, 4> pred_native;
+      for (int k = 0; k < 4; ++k) pred_native[std::size_t(k)] = v.Pixel(pred[std::size_t(k)]);
+      const std::array<double, 4> cells = CellsAcrossEdges(pred_native);
+      const double narrowest = *std::min_element(cells.begin(), cells.end());
+      if (narrowest > 0 && narrowest < opt_.view_min_cell_px)
+        up = std::min(opt_.view_max_upsample, opt_.view_min_cell_px / narrowest);
+      v.f *= up;
+    }
     // The view's pixels (linear grey), `margin` beyond the tag's outline. With `blank`, beyond
     // the predicted outline of the tag's white border grown by the gate, where nothing can be
     // this tag (a corner out there is rejected below), it is blanked: the detector then finds
@@ -206,7 +246,7 @@ void TagMeasurer::Track(const cv::Mat& rgb, const std::vector<Rigid3d>& poses,
       std::array<Vec2d, 4> q;
       double contrast = 0;
       if (FitTag(patch, *family_, t.id, pred_view, &q, &contrast)) {
-        if (!Emit(t, v, pred, q, contrast, opt_.sigma_floor_px, opt_.edge_ends_corr,
+        if (!Emit(t, v, up, pred, q, contrast, opt_.sigma_floor_px, opt_.edge_ends_corr,
                   opt_.edge_common_sigma_px, fm))
           ++fm->tags_rejected;
         continue;
@@ -240,8 +280,8 @@ void TagMeasurer::Track(const cv::Mat& rgb, const std::vector<Rigid3d>& poses,
       std::array<Vec2d, 4> q;
       for (int k = 0; k < 4; ++k) q[std::size_t(k)] = Vec2d(d->p[k][0] - 0.5, d->p[k][1] - 0.5);
       const double contrast = white >= 0 && black >= 0 ? (white - black) / 255.0 : 0.0;
-      if (!Emit(t, v, pred, q, contrast, opt_.sigma_detector_floor_px, opt_.edge_ends_corr_detector,
-                opt_.edge_common_sigma_detector_px, fm)) {
+      if (!Emit(t, v, up, pred, q, contrast, opt_.sigma_detector_floor_px,
+                opt_.edge_ends_corr_detector, opt_.edge_common_sigma_detector_px, fm)) {
         ++fm->tags_rejected;
         continue;
       }

@@ -28,7 +28,9 @@ class TagMeasurer {
   TagMeasurer& operator=(const TagMeasurer&) = delete;
 
   // Every tag of the rover found in the whole image (`rgb`, 8-bit RGB); sets full_frame_tags.
-  void DetectFullFrame(const cv::Mat& rgb, FrameMeasurements* fm);
+  // `start`: nothing is known yet, so tags missed at the detector's decimation are looked for
+  // again at full resolution and upsampled (TagOptions::start_upsample).
+  void DetectFullFrame(const cv::Mat& rgb, FrameMeasurements* fm, bool start = false);
   // Every tag at its place predicted by the link poses (mount frame), in its rectified view.
   void Track(const cv::Mat& rgb, const std::vector<kinematics::Rigid3d>& poses,
              FrameMeasurements* fm);
@@ -44,10 +46,10 @@ class TagMeasurer {
   static double CornerSigma(double contrast, double edge_px, double floor_px);
   void AddCorner(const TagInfo& t, int k, const Vec3d& bearing, const Mat2d& cov,
                  std::vector<Measurement>* out) const;
-  // One tracked tag, its corners in the view `v`: checked against the prediction (camera
-  // frame), noise from contrast and size, through the view to bearings. False when a corner is
-  // beyond the gate.
-  bool Emit(const TagInfo& t, const VirtualView& v, const std::array<Vec3d, 4>& pred,
+  // One tracked tag, its corners in the view `v` (`up` times the fisheye's resolution): checked
+  // against the prediction (camera frame), noise from contrast and size, through the view to
+  // bearings. False when a corner is beyond the gate.
+  bool Emit(const TagInfo& t, const VirtualView& v, double up, const std::array<Vec3d, 4>& pred,
             const std::array<Vec2d, 4>& q, double contrast, double floor_px, double ends_corr,
             double common_sigma, FrameMeasurements* fm) const;
 
@@ -60,7 +62,7 @@ class TagMeasurer {
   apriltag_family_t* family_ = nullptr;
   apriltag_detector_t* detector_ = nullptr;  // full frame
   apriltag_detector_t* local_ = nullptr;     // rectified views
-  cv::Mat grey_lin_;                         // full-frame detection's buffer
+  cv::Mat grey_lin_, grey_up_;               // full-frame detection's buffers
 };
 
 }  // namespace optikin::measure

@@ -253,6 +253,53 @@ TEST(Tags, TagsOutOfViewFacingAwayOrHiddenAreNotReported) {
   }
 }
 
+// Tags so small their cells are ~1.3 px (a quarter of the ring's): libapriltag finds no quad
+// at the fisheye's resolution, tracked or in the full frame. In a view upsampled to 3 px cells,
+// and at start-up in the image upsampled 3x, every one is found, its corners near the truth.
+TEST(Tags, TagsWithOnePixelCellsAreFoundInAnUpsampledView) {
+  kinematics::RoverModel ring = testing_scenes::TagRing({0, 30, 50, 65});
+  for (auto& t : ring.links[0].tags) t.size *= 0.25;
+  for (auto& b : ring.links[0].boxes) b.size.head<2>() *= 0.25;
+  ASSERT_EQ(ring.Finalize(), "");
+  const sim::Renderer r(ring, Rig().camera, sim::RenderOptions());
+  const Image im = r.Render(nullptr, {}, {}, 7);
+  std::map<std::string, Measurement> truth;
+  for (const auto& m : ProjectModelPoints(ring, Rig().camera, nullptr)) truth[m.id] = m;
+  auto corners = [&](const MeasureOptions& o, bool full, double* rms) {
+    Measurer meas(ring, Rig().camera, o);
+    static const double kNoJoints = 0;
+    const FrameMeasurements f = meas.Measure(im, 0, full ? nullptr : &kNoJoints);
+    double s2 = 0;
+    int n = 0;
+    for (const Measurement* m : OfType(f, MeasurementType::kTagCorner)) {
+      EXPECT_TRUE(truth.count(m->id)) << m->id;
+      if (!truth.count(m->id)) continue;
+      s2 += std::pow(PixelError(*m, truth.at(m->id)), 2);
+      ++n;
+    }
+    *rms = std::sqrt(s2 / std::max(1, n));
+    return n;
+  };
+  MeasureOptions native;
+  native.tag.view_min_cell_px = 0;
+  native.tag.start_upsample = 1;
+  double rms_up = 0, rms_native = 0, rms_start = 0, rms_start_native = 0;
+  const int up = corners(MeasureOptions(), false, &rms_up);
+  const int at_native = corners(native, false, &rms_native);
+  const int start = corners(MeasureOptions(), true, &rms_start);
+  const int start_native = corners(native, true, &rms_start_native);
+  std::printf(
+      "1.3 px cells: tracked %d corners (RMS %.3f px) upsampled, %d at native resolution; "
+      "start-up %d (RMS %.3f px) upsampled, %d not\n",
+      up, rms_up, at_native, start, rms_start, start_native);
+  EXPECT_EQ(up, 16);
+  EXPECT_LT(rms_up, 0.3);
+  EXPECT_EQ(start, 16);
+  EXPECT_LT(rms_start, 1.0);
+  EXPECT_LT(at_native, 16) << "the scene no longer tests what it should";
+  EXPECT_LT(start_native, 16) << "the scene no longer tests what it should";
+}
+
 // A linear camera (its file says `response: linear`): read through its own response, its tags'
 // corners land on the truth; read with the gamma 2.2 assumed when a file says nothing, every
 // edge's half-light step is found too far out and each tag comes out larger (measured: the

@@ -7,7 +7,11 @@ namespace optikin::measure {
 // AprilTags: full-frame detection at start-up, tracked tags in small locally rectified views.
 struct TagOptions {
   int full_frame_decimate = 2;  // libapriltag quad_decimate for full-frame detection
-  double view_margin = 0.6;     // rectified view half-width: (1 + margin) x the tag's extent
+  // At start-up, tags missed at that decimation are looked for at full resolution, then in the
+  // image upsampled this many times (1: not): world 6 of the randomised worlds has knuckle tags
+  // with ~1 px cells that libapriltag finds only at 2.7x or more (docs/measurements.md).
+  double start_upsample = 3.0;
+  double view_margin = 0.6;  // rectified view half-width: (1 + margin) x the tag's extent
   // libapriltag quad_decimate in the rectified view. 1.5 finds the quads at 1/1.5 resolution
   // (corners still refined on the full view): the tags 1.6x faster, but corners 0.080 px RMS
   // instead of 0.076 and, on `dataset3`, axle heights biased by +0.008 mm (docs/measurements.md).
@@ -15,6 +19,12 @@ struct TagOptions {
   // Tracked tags: their edges fitted near the predicted ones and the code checked, no detector
   // (libapriltag runs in the view only when that fails). false: libapriltag in every view.
   bool fit_edges = true;
+  // A tracked tag whose code cells are narrower than this at the fisheye's resolution is seen
+  // in a view upsampled to reach it (up to view_max_upsample times): libapriltag finds no quad
+  // at ~1 px cells and decodes the same tag at 2x (docs/measurements.md). Its noise stays that
+  // of the fisheye's pixels.
+  double view_min_cell_px = 3.0;
+  double view_max_upsample = 4.0;
   double gate_px = 10;  // a tracked corner this far from its prediction is rejected
   // Corner noise floor in the rectified view's pixels: fitted edges (fit_edges), and
   // libapriltag's corners (docs/measurements.md).
