@@ -131,8 +131,8 @@ MethodMetrics Compare(const std::string& method, const io::StatesTable& states,
     JointMetrics jm;
     jm.unit = joints[j].angle ? "rad" : "m";
     const double sigma_ref = j < reference_sigma.size() ? reference_sigma[j] : 0;
-    double sum_abs = 0, sum_sq = 0, sum = 0, first = kNaN, turns = 0;
-    int within = 0;
+    double sum_abs = 0, sum_sq = 0, sum = 0, first = kNaN, turns = 0, sum_abs_known = 0;
+    int within = 0, known = 0;
     // A wheel's whole turns are taken at the first frame that knows its angle (sd under
     // kKnownWheelSigma: a correction marker seen), else at the first compared one. Before that
     // its angle is unknown, and the whole turns of an error near half a turn are anyone's.
@@ -177,6 +177,10 @@ MethodMetrics Compare(const std::string& method, const io::StatesTable& states,
       if (joints[j].wheel && f >= anchor &&
           (!std::isfinite(s) || s < kKnownWheelSigma || !found_known))
         jm.max_drift = std::max(jm.max_drift, std::abs(e - first));
+      if (joints[j].wheel && std::isfinite(s) && s < kKnownWheelSigma) {
+        sum_abs_known += std::abs(e);
+        ++known;
+      }
       if (std::isfinite(s) && std::abs(e) <= 2 * std::sqrt(s * s + sigma_ref * sigma_ref)) ++within;
     }
     const int n = jm.frames_compared;
@@ -188,7 +192,9 @@ MethodMetrics Compare(const std::string& method, const io::StatesTable& states,
     } else {
       jm.mae = jm.rmse = jm.bias = jm.max_abs = jm.coverage_2sigma = kNaN;
     }
-    if (!joints[j].wheel) jm.max_drift = kNaN;
+    jm.mae_known = known > 0 ? sum_abs_known / known : kNaN;
+    jm.known_fraction = n > 0 ? double(known) / n : kNaN;
+    if (!joints[j].wheel) jm.max_drift = jm.mae_known = jm.known_fraction = kNaN;
     jm.valid_fraction = jm.frames_with_reference ? double(n) / jm.frames_with_reference : kNaN;
     m.joints.push_back(jm);
   }
@@ -242,7 +248,10 @@ nlohmann::json MethodJson(const Report& r, const MethodMetrics& m) {
                                 {"coverage_2sigma", Num(jm.coverage_2sigma)},
                                 {"valid_fraction", Num(jm.valid_fraction)},
                                 {"frames_compared", jm.frames_compared}};
-    if (r.joints[k].wheel) wheels[r.joints[k].name] = {{"max_drift_rad", Num(jm.max_drift)}};
+    if (r.joints[k].wheel)
+      wheels[r.joints[k].name] = {{"max_drift_rad", Num(jm.max_drift)},
+                                  {"mae_known", Num(jm.mae_known)},
+                                  {"known_fraction", Num(jm.known_fraction)}};
   }
   j["timing"] = {{"median_ms_per_frame", Num(m.median_ms_per_frame)},
                  {"p99_ms_per_frame", Num(m.p99_ms_per_frame)}};

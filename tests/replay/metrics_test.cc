@@ -198,10 +198,15 @@ TEST(Compare, AWheelsDriftCountsTheFramesThatClaimToKnowItsAngle) {
   // A weak first marker a radian off, then the angle a whole turn below and known.
   JointMetrics w = run({{kPi, kPi}, {1.0, 0.5}, {-2 * kPi, 0.004}, {-2 * kPi + 0.01, 0.003}});
   EXPECT_NEAR(w.max_drift, 0.01, 1e-9);
+  // The MAE where known: the last two frames only (0 and 0.01 rad off), half of them.
+  EXPECT_NEAR(w.mae_known, 0.005, 1e-9);
+  EXPECT_NEAR(w.known_fraction, 0.5, 1e-9);
+  EXPECT_GT(w.mae, 1.0);  // the unknown frames count in the MAE
   // Known, then a frame unobserved, then known again.
   w = run({{0.003, 0.002}, {-0.35, 1.0}, {0.001, 0.001}, {0.005, 0.003}});
   EXPECT_NEAR(w.max_drift, 0.002, 1e-9);
   EXPECT_NEAR(w.coverage_2sigma, 1.0, 1e-9);  // 0.35 within 2 x 1 rad
+  EXPECT_NEAR(w.mae_known, 0.003, 1e-9);
   // Wandering with a small sd: drift, and outside 2 sigma.
   w = run({{0.003, 0.002}, {0.1, 0.005}, {0.2, 0.005}});
   EXPECT_NEAR(w.max_drift, 0.197, 1e-9);

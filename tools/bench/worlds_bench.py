@@ -33,6 +33,8 @@ def kind_of(name):
 
 
 def scaled(kind, value):
+    if value is None:  # NaN in the JSON: nothing to compare
+        return None
     return value * 1000 if JOINT_KIND[kind][0] == "mm" else math.degrees(value)
 
 
@@ -94,6 +96,8 @@ def method_row(m):
         k = kind_of(name)
         row["joints"][name] = {"mae": scaled(k, j["mae"]), "cov": j["coverage_2sigma"], "kind": k}
     for name, w in m.get("wheels", {}).items():
+        row["joints"][name]["mae_known"] = scaled("wheel", w.get("mae_known"))
+        row["joints"][name]["known"] = w.get("known_fraction")
         row["max_drift_rad"] = max(row["max_drift_rad"], w["max_drift_rad"])
         row["turns_lost"] += int(round(w["max_drift_rad"] / (2 * math.pi)))
     return row
@@ -144,6 +148,24 @@ def main():
             print(f"  {n:18s} mean {mean:7.3f} {unit}, worst {worst[1]['joints'][n]['mae']:7.3f} "
                   f"(seed {worst[0]}; target {target} {unit}: {'met' if ok else 'NOT met'}), "
                   f"2 sigma lowest {100 * low[1]['joints'][n]['cov']:.0f}% (seed {low[0]})")
+        # A wheel's absolute angle is unobservable before its first correction marker: the MAE
+        # above counts those frames (at sd ~pi), this only the frames that claim to know it.
+        wheels = [n for n in names if rows[0][1]["joints"][n]["kind"] == "wheel"]
+        if wheels:
+            print("wheels where their angle is known (sd < 0.1 rad): MAE deg, share of frames")
+            for n in wheels:
+                known = [(s, r["joints"][n]) for s, r in rows]
+                never = [s for s, j in known if j.get("mae_known") is None]
+                have = [(s, j) for s, j in known if j.get("mae_known") is not None]
+                if not have:
+                    print(f"  {n:18s} never known")
+                    continue
+                w = max(have, key=lambda sj: sj[1]["mae_known"])
+                low = min(have, key=lambda sj: sj[1]["known"])
+                print(f"  {n:18s} worst {w[1]['mae_known']:6.3f} (seed {w[0]}; target 0.5 deg: "
+                      f"{'met' if w[1]['mae_known'] <= 0.5 else 'NOT met'}), known in "
+                      f"{100 * low[1]['known']:.0f}% of frames or more (seed {low[0]})"
+                      + (f", never known in seeds {', '.join(map(str, never))}" if never else ""))
         est = min(r["estimated"] for _, r in rows)
         turns = sum(r["turns_lost"] for _, r in rows)
         drift = max(r["max_drift_rad"] for _, r in rows)

@@ -51,6 +51,11 @@ struct JointMetrics {
   double valid_fraction = 0;
   // Wheels only: the largest |error - error at the first compared frame| (the poster's drift).
   double max_drift = 0;
+  // Wheels only: the MAE over the frames that claim to know the angle (sd under 0.1 rad, a
+  // correction marker seen; NaN when none does), and their share of the compared frames.
+  // Before its first marker a wheel's absolute angle is unobservable: `mae` counts those
+  // frames, this does not.
+  double mae_known = 0, known_fraction = 0;
 };
 
 struct MethodMetrics {
