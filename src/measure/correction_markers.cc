@@ -18,18 +18,28 @@ constexpr double kMarkerEdgeSigmaCells = 0.05;
 // Wheel angle [rad] beyond which a correction marker predicted off the seen arc is not
 // searched for, once the wheel's flow tracks it.
 constexpr double kCorrectionSearchMargin = 0.3;
+// A patch's edges: the step across each, marker over tread, at least this.
+constexpr double kPatchEdgeRatio = 1.5;
+// A stripe fainter than `brightness` (CorrectionMarkerOptions::stripe_brightness and up), as
+// FindStripe tells it from grousers, shadows between them and ramps of light: the rows between
+// its steps stay kStripePlateau of the way up each; they lie off a straight line by under
+// kStripeFlat of the step (paint is flat, a grouser peaks); some row-to-row change across each
+// edge is kStripeSharp of the step (a ramp of light is not an edge). Measured on the randomised
+// worlds with the truth's prediction (docs/measurements.md).
+constexpr double kStripePlateau = 0.7, kStripeFlat = 0.25, kStripeSharp = 0.2;
 
 // Where a step in `p` from the darker outside to the brighter inside crosses halfway between
 // the two levels beside it: `edge` is the first index the threshold took as inside, `dir` the
 // way inward (+1 or -1). The levels are read 3-4 cells out and 3-4 cells in (past the blur),
-// the crossing is searched within 2 cells of `edge` (the threshold is a fifth of the way up).
-bool HalfCrossing(const std::vector<double>& p, int edge, int dir, double* at) {
+// the crossing is searched within 2 cells of `edge` (the threshold is a fifth of the way up);
+// no crossing unless the inside is `min_ratio` times the outside.
+bool HalfCrossing(const std::vector<double>& p, int edge, int dir, double min_ratio, double* at) {
   const auto in = [&](int k) { return k >= 0 && k < int(p.size()) && p[std::size_t(k)] >= 0; };
   for (int k = 2; k <= 4; ++k)
     if (!in(edge - dir * k) || !in(edge + dir * k)) return false;
   const double outside = 0.5 * (p[std::size_t(edge - 3 * dir)] + p[std::size_t(edge - 4 * dir)]);
   const double inside = 0.5 * (p[std::size_t(edge + 3 * dir)] + p[std::size_t(edge + 4 * dir)]);
-  if (!(inside > 1.5 * outside)) return false;  // no clear step
+  if (!(inside > min_ratio * outside)) return false;  // no clear step
   const double half = 0.5 * (inside + outside);
   // From the outside in: the first pair of cells that brackets the half level.
   for (int k = edge - 2 * dir; k != edge + 2 * dir; k += dir) {
@@ -45,7 +55,7 @@ bool HalfCrossing(const std::vector<double>& p, int edge, int dir, double* at) {
 }  // namespace
 
 bool CorrectionMarkerFinder::MarkerEdges(const Unrolled& u, const cv::Rect& comp, bool along_rows,
-                                         double* centre) {
+                                         double min_ratio, double* centre) {
   constexpr int kPad = 5;
   const int n = along_rows ? comp.height : comp.width;
   const int m0 = along_rows ? comp.x : comp.y, m = along_rows ? comp.width : comp.height;
@@ -65,7 +75,9 @@ bool CorrectionMarkerFinder::MarkerEdges(const Unrolled& u, const cv::Rect& comp
     if (ok) p[std::size_t(k)] = sum / (a1 - a0 + 1);
   }
   double lo = 0, hi = 0;
-  if (!HalfCrossing(p, kPad, +1, &lo) || !HalfCrossing(p, kPad + n - 1, -1, &hi)) return false;
+  if (!HalfCrossing(p, kPad, +1, min_ratio, &lo) ||
+      !HalfCrossing(p, kPad + n - 1, -1, min_ratio, &hi))
+    return false;
   *centre = start + 0.5 * (lo + hi);
   return true;
 }
@@ -73,7 +85,9 @@ bool CorrectionMarkerFinder::MarkerEdges(const Unrolled& u, const cv::Rect& comp
 bool CorrectionMarkerFinder::MarkerCentre(const Unrolled& u, const cv::Rect& comp, double* row,
                                           double* col) {
   double r = 0, c = 0;
-  if (!MarkerEdges(u, comp, true, &r) || !MarkerEdges(u, comp, false, &c)) return false;
+  if (!MarkerEdges(u, comp, true, kPatchEdgeRatio, &r) ||
+      !MarkerEdges(u, comp, false, kPatchEdgeRatio, &c))
+    return false;
   *row = r;
   *col = c;
   return true;
@@ -128,7 +142,7 @@ bool CorrectionMarkerFinder::FindPatch(const Unrolled& u, double expected, doubl
 }
 
 bool CorrectionMarkerFinder::FindStripe(const Unrolled& u, double length_rows,
-                                        cv::Rect* comp) const {
+                                        const CorrectionMarkerOptions& opt, cv::Rect* comp) {
   // The rows' mean level over the seen cells of their middle 60% (-1: a row not all seen).
   const int rows = u.lin.rows, c0 = int(std::ceil(0.2 * u.lin.cols)),
             c1 = u.lin.cols - 1 - int(std::ceil(0.2 * u.lin.cols));
@@ -152,10 +166,48 @@ bool CorrectionMarkerFinder::FindStripe(const Unrolled& u, double length_rows,
     return sum / (to - from + 1);
   };
   // A rise at row a and a fall at row b = a + length (within -20% and +25%), each a step of
-  // the marker's brightness over the tread beside it (3-4 rows out against 2-3 rows in), and
-  // every row between brighter than the tread on both sides.
-  const double k = opt_.brightness;
-  double best_score = 0;
+  // at least stripe_brightness over the tread beside it (3-4 rows out against 2-3 rows in).
+  // At `brightness` and more every row between is brighter than the tread on both sides. A
+  // fainter stripe (world 4 of the randomised worlds: a white stripe on a light tread, ~1.6x
+  // it, never found at 2x) must look like paint, which grousers, the shadows between them and
+  // ramps of light mimic at such contrasts: its rows a plateau (kStripePlateau of the way up
+  // each step, interpolated from one to the other as the light may fall off across it) and
+  // flat (kStripeFlat), its edges sharp (kStripeSharp), and it alone of its kind on the arc.
+  const double k = opt.stripe_brightness;
+  // Paint is flat: the rows between the steps off a straight line (the light's slope) by
+  // under kStripeFlat of the step; a grouser of the marker's length peaks.
+  const auto FlatTop = [&](int a, int b, double step) {
+    const int i0 = a + 2, i1 = b - 2;
+    if (i1 - i0 < 2) return true;
+    double sx = 0, sy = 0, sxx = 0, sxy = 0;
+    const int n = i1 - i0 + 1;
+    for (int i = i0; i <= i1; ++i) {
+      const double y = p[std::size_t(i)];
+      sx += i;
+      sy += y;
+      sxx += double(i) * i;
+      sxy += i * y;
+    }
+    const double slope = (n * sxy - sx * sy) / (n * sxx - sx * sx), icpt = (sy - slope * sx) / n;
+    for (int i = i0; i <= i1; ++i)
+      if (std::abs(p[std::size_t(i)] - (icpt + slope * i)) > kStripeFlat * step) return false;
+    return true;
+  };
+  // An edge is a step: some row-to-row change across it is kStripeSharp of the whole; a ramp
+  // of light is not.
+  const auto SharpStep = [&](int e, int dir, double step) {
+    double most = 0;
+    for (int i = e - 4 * dir; i != e + 3 * dir; i += dir) {
+      if (!(p[std::size_t(i)] >= 0 && p[std::size_t(i + dir)] >= 0)) return false;  // unseen
+      most = std::max(most, p[std::size_t(i + dir)] - p[std::size_t(i)]);           // inward
+    }
+    return most >= kStripeSharp * step;
+  };
+  struct Candidate {
+    int a, b;
+    double score;
+  };
+  std::vector<Candidate> found;
   const int lo = int(std::floor(0.8 * length_rows)), hi = int(std::ceil(1.25 * length_rows));
   for (int a = 4; a + lo + 4 < rows; ++a) {
     const double out_a = level(a - 4, a - 3), in_a = level(a + 2, a + 3);
@@ -163,17 +215,41 @@ bool CorrectionMarkerFinder::FindStripe(const Unrolled& u, double length_rows,
     for (int b = a + lo; b <= a + hi && b + 4 < rows; ++b) {
       const double in_b = level(b - 3, b - 2), out_b = level(b + 3, b + 4);
       if (!(out_b > 0 && in_b > k * out_b)) continue;
-      double inside = HUGE_VAL;
-      for (int i = a + 2; i <= b - 2; ++i) inside = std::min(inside, p[std::size_t(i)]);
-      if (!(inside > std::max(out_a, out_b))) continue;
       const double score = std::min(in_a / out_a, in_b / out_b);
-      if (score > best_score) {
-        best_score = score;
-        *comp = cv::Rect(c0, a, c1 - c0 + 1, b - a + 1);
+      if (score >= opt.brightness) {  // bright: every row between above the tread beside it
+        double inside = HUGE_VAL;
+        for (int i = a + 2; i <= b - 2; ++i) inside = std::min(inside, p[std::size_t(i)]);
+        if (!(inside > std::max(out_a, out_b))) continue;
+      } else {  // faint: a flat plateau between two sharp steps
+        // The floor: kStripePlateau of the way up each step, interpolated between them.
+        const double floor_a = out_a + kStripePlateau * (in_a - out_a),
+                     floor_b = out_b + kStripePlateau * (in_b - out_b);
+        bool plateau = true;
+        for (int i = a + 2; i <= b - 2 && plateau; ++i)
+          plateau = p[std::size_t(i)] > floor_a + (floor_b - floor_a) * (i - a) / double(b - a);
+        if (!plateau || !FlatTop(a, b, std::min(in_a - out_a, in_b - out_b)) ||
+            !SharpStep(a, +1, in_a - out_a) || !SharpStep(b, -1, in_b - out_b))
+          continue;
       }
+      found.push_back({a, b, score});
     }
   }
-  return best_score > 0;
+  if (found.empty()) return false;
+  const Candidate best =
+      *std::max_element(found.begin(), found.end(),
+                        [](const Candidate& x, const Candidate& y) { return x.score < y.score; });
+  // Below `brightness` a stripe must be the only one of its kind on the arc: a grouser as
+  // long as the marker (world 19: 24 mm markers, 23 grousers) rises, stays and falls like it,
+  // and its neighbours do too; the marker stands out from the next best thing by half again
+  // its contrast.
+  if (best.score < opt.brightness) {
+    double second = 1;
+    for (const Candidate& c : found)
+      if (c.b < best.a || c.a > best.b) second = std::max(second, c.score);
+    if (!(best.score - 1 >= 1.5 * (second - 1))) return false;
+  }
+  *comp = cv::Rect(c0, best.a, c1 - c0 + 1, best.b - best.a + 1);
+  return true;
 }
 
 // True when the marker can be on the seen arc of wheel wi: always while the wheel's flow had
@@ -217,8 +293,8 @@ void CorrectionMarkerFinder::Find(const std::vector<Unrolled>& unrolled,
     if (cm.width > 0.8 * w.cyl.width) {
       // A stripe across (nearly) the whole tread: its leading and trailing edges, its middle
       // across the tread the wheel's (it has no side edges to read).
-      if (!FindStripe(u, cm.length / w.cyl.radius / dphi, &comp)) continue;
-      row_from_edges = MarkerEdges(u, comp, true, &row);
+      if (!FindStripe(u, cm.length / w.cyl.radius / dphi, opt_, &comp)) continue;
+      row_from_edges = MarkerEdges(u, comp, true, opt_.stripe_brightness, &row);
       if (!row_from_edges) continue;
       col = 0.5 * (u.lin.cols - 1);
       area = comp.area();
@@ -229,8 +305,8 @@ void CorrectionMarkerFinder::Find(const std::vector<Unrolled>& unrolled,
       // The centre from the marker's four edges, each where the profile across it crosses
       // halfway between the tread and the marker beside it; the thresholded component's
       // centroid when an edge is not found (a neighbour too close, the grid's end).
-      row_from_edges = MarkerEdges(u, comp, true, &row);
-      from_edges = MarkerEdges(u, comp, false, &col) && row_from_edges;
+      row_from_edges = MarkerEdges(u, comp, true, kPatchEdgeRatio, &row);
+      from_edges = MarkerEdges(u, comp, false, kPatchEdgeRatio, &col) && row_from_edges;
     }
     const double phi = treads_.Phi(u, row, wi), x = treads_.X(u, col, wi);
     if (Treads::Facing(T, w, phi, x) < kCorrectionMarkerMinCos) continue;

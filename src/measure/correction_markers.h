@@ -37,18 +37,24 @@ class CorrectionMarkerFinder {
   // leaves the grid or the seen cells, or an edge is not found.
   static bool MarkerCentre(const Unrolled& u, const cv::Rect& comp, double* row, double* col);
 
+  // A stripe across (nearly) the whole tread, which is all of its rows (no row level beside
+  // it): a rise and a fall of the rows' mean level by `opt.stripe_brightness` or more, its
+  // length apart (in rows); below `opt.brightness` only one that looks like paint (a flat
+  // plateau between sharp edges, the only one of its kind). `comp`: the rows between.
+  // Lighting changes along the rows, slowly next to a step.
+  static bool FindStripe(const Unrolled& u, double length_rows, const CorrectionMarkerOptions& opt,
+                         cv::Rect* comp);
+
  private:
   // A patch narrower than the tread: thresholded against the tread's level per row, the
   // component of the expected area [cells]; its box, centroid and area.
   bool FindPatch(const Unrolled& u, double expected, double dphi, cv::Rect* comp, double* row,
                  double* col, double* area) const;
-  // A stripe across (nearly) the whole tread, which is all of its rows (no row level beside
-  // it): a rise and a fall of the rows' mean level by the marker's brightness, its length
-  // apart (in rows); the rows between. Lighting changes along the rows, slowly next to a step.
-  bool FindStripe(const Unrolled& u, double length_rows, cv::Rect* comp) const;
   // One pair of those edges: along the rows (the leading and trailing edges; `centre` a row) or
-  // along the columns (the sides; a column). False when either edge is not found.
-  static bool MarkerEdges(const Unrolled& u, const cv::Rect& comp, bool along_rows, double* centre);
+  // along the columns (the sides; a column). False when either edge is not found or is a step
+  // of less than `min_ratio`, inside over outside.
+  static bool MarkerEdges(const Unrolled& u, const cv::Rect& comp, bool along_rows,
+                          double min_ratio, double* centre);
   bool MarkerCanBeSeen(const Unrolled& u, std::size_t wi, const double* state,
                        const std::vector<bool>& angle_tracked) const;
 

@@ -270,5 +270,55 @@ TEST(CorrectionMarkers, TheCentreOfADrawnMarkerFromItsEdges) {
   }
 }
 
+// Stripes across the whole tread on a drawn tread grid, each row one level (`profile`, blurred
+// over a cell): a faint painted stripe (1.5x a light tread, under a ramp of light) is found
+// where it lies; what mimics one at such contrasts is not: grousers as long as the marker,
+// the lit tread between two shadowed grousers, and a ramp of light for an edge (worlds 19, 4
+// and 20 of the randomised worlds, where each gave a wheel angle up to 2.2 rad off).
+TEST(CorrectionMarkers, AFaintStripeIsFoundAndWhatMimicsOneIsNot) {
+  auto tread = [](const std::function<double(double)>& level) {
+    Unrolled u;
+    u.lin = cv::Mat(120, 30, CV_32F);
+    u.seen = cv::Mat(120, 30, CV_8U, cv::Scalar(255));
+    for (int i = 0; i < 120; ++i) {
+      double v = 0;  // the level averaged over the cell and a cell of blur either side
+      for (int k = -10; k <= 10; ++k) v += level(i + 0.1 * k) / 21;
+      u.lin.row(i).setTo(cv::Scalar(v));
+    }
+    return u;
+  };
+  auto box = [](double x, double a, double b) { return x >= a && x < b ? 1.0 : 0.0; };
+  const MeasureOptions defaults;
+  const CorrectionMarkerOptions& opt = defaults.correction_marker;
+  cv::Rect comp;
+  // Paint: 1.5x the tread on rows [40.3, 66.3), the light falling by a third along the grid.
+  const Unrolled paint =
+      tread([&](double x) { return (0.4 - 0.0011 * x) * (1 + 0.5 * box(x, 40.3, 66.3)); });
+  ASSERT_TRUE(CorrectionMarkerFinder::FindStripe(paint, 26, opt, &comp));
+  EXPECT_NEAR(comp.y, 40, 2);
+  EXPECT_NEAR(comp.y + comp.height, 66, 2);
+  // Grousers 24 rows long every 40 rows, peaked (lit on one face): no stripe of 24 rows.
+  const Unrolled grousers = tread([&](double x) {
+    const double g = std::fmod(x, 40.0);
+    return 0.3 * (1 + (g < 24 ? 0.7 * std::sin(kPi * g / 24) : 0.0));
+  });
+  EXPECT_FALSE(CorrectionMarkerFinder::FindStripe(grousers, 24, opt, &comp));
+  // Narrow grousers, the tread after each in shadow for 10 rows: the lit tread between them
+  // rises and falls as a 20-row stripe would, but sinks to the shadow's level in between.
+  const Unrolled shadows = tread([&](double x) {
+    const double g = std::fmod(x, 30.0);
+    return g < 3 ? 0.55 : g < 13 ? 0.3 : 0.4;
+  });
+  EXPECT_FALSE(CorrectionMarkerFinder::FindStripe(shadows, 24, opt, &comp));
+  // A stripe's rise, then the light falling off over 7 rows: no fall, no stripe.
+  const Unrolled ramp = tread([&](double x) {
+    return x < 40 ? 0.3 : x < 58 ? 0.45 : std::max(0.3, 0.45 - 0.15 * (x - 58) / 7);
+  });
+  EXPECT_FALSE(CorrectionMarkerFinder::FindStripe(ramp, 24, opt, &comp));
+  // The same paint at 2.5x: found as before, whatever the plateau's shape.
+  const Unrolled bright = tread([&](double x) { return 0.2 * (1 + 1.5 * box(x, 40.3, 66.3)); });
+  EXPECT_TRUE(CorrectionMarkerFinder::FindStripe(bright, 26, opt, &comp));
+}
+
 }  // namespace
 }  // namespace optikin::measure

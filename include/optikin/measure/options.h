@@ -65,6 +65,9 @@ struct TreadOptions {
 // Correction markers: the bright patch on each wheel's tread that gives its absolute angle.
 struct CorrectionMarkerOptions {
   double brightness = 2.0;  // marker brightness over the tread's median
+  // A stripe across the whole tread: its edges' steps over the tread beside them (its rows
+  // between must also stay above the steps' half levels, which grousers and texture do not).
+  double stripe_brightness = 1.3;
 };
 
 // Wheel flow: Lucas-Kanade along the unrolled tread, frame to frame.
