@@ -1,6 +1,9 @@
 #include "bounded_solve.h"
 
+#include <algorithm>
 #include <cmath>
+
+#include "optikin/estimate/costs.h"
 
 namespace optikin::estimate {
 
@@ -55,6 +58,56 @@ ceres::Solver::Summary SolveWithinLimits(ceres::Problem* problem, Eigen::VectorX
       *at_limit = *at_limit || (*x)[s] <= lower[std::size_t(s)] || (*x)[s] >= upper[std::size_t(s)];
   }
   return summary;
+}
+
+namespace {
+
+// How many of the problem's marker points with a robust loss lie beyond `scales` of their
+// robust scale at the solution; `*points`: how many were looked at.
+int FarOutliers(ceres::Problem* problem, double scales, int* points) {
+  std::vector<ceres::ResidualBlockId> ids;
+  problem->GetResidualBlocks(&ids);
+  int far = 0;
+  *points = 0;
+  std::vector<double> r;
+  for (const ceres::ResidualBlockId id : ids) {
+    const auto* f =
+        dynamic_cast<const LinkBearingsCost*>(problem->GetCostFunctionForResidualBlock(id));
+    if (!f) continue;
+    r.resize(std::size_t(f->num_residuals()));
+    if (!problem->EvaluateResidualBlock(id, false, nullptr, r.data(), nullptr)) continue;
+    for (std::size_t i = 0; i < f->points().size() && 2 * i + 1 < r.size(); ++i) {
+      const double c = f->points()[i].robust_scale;
+      if (!(c > 0)) continue;
+      ++*points;
+      // The residual through the Cauchy loss: |r|^2 = c^2 log(1 + s / c^2), s the point's
+      // squared whitened error; s > (scales c)^2 where |r|^2 > c^2 log(1 + scales^2).
+      if (r[2 * i] * r[2 * i] + r[2 * i + 1] * r[2 * i + 1] > c * c * std::log1p(scales * scales))
+        ++far;
+    }
+  }
+  return far;
+}
+
+}  // namespace
+
+std::string SolveFailure(const ceres::Solver::Summary& summary, const Eigen::VectorXd& x,
+                         double max_cost_per_residual, ceres::Problem* problem) {
+  constexpr double kFarScales = 10;
+  const int residuals = summary.num_residuals_reduced;
+  if (!summary.IsSolutionUsable()) return "solver failed: " + summary.message;
+  if (!x.allFinite() || !std::isfinite(summary.final_cost))
+    return "solver diverged: the state is not finite";
+  if (summary.final_cost > max_cost_per_residual * std::max(1, residuals))
+    return "solver diverged: cost " + std::to_string(summary.final_cost) + " for " +
+           std::to_string(residuals) + " residuals";
+  int looked_at = 0;
+  const int far = FarOutliers(problem, kFarScales, &looked_at);
+  if (looked_at >= 8 && 2 * far > looked_at)
+    return "solver diverged: " + std::to_string(far) + " of " + std::to_string(looked_at) +
+           " marker points beyond " + std::to_string(int(kFarScales)) +
+           " robust scales of the solution";
+  return "";
 }
 
 }  // namespace optikin::estimate

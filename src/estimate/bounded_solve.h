@@ -1,11 +1,13 @@
 // The per-frame problem solved within the joint limits, at the cost of an unbounded solve when
-// the limits do not bind (docs/estimation.md).
+// the limits do not bind, and the test of whether its solution is an estimate at all
+// (docs/estimation.md).
 #pragma once
 
 #include <ceres/problem.h>
 #include <ceres/solver.h>
 
 #include <Eigen/Core>
+#include <string>
 #include <vector>
 
 namespace optikin::estimate {
@@ -24,5 +26,14 @@ ceres::Solver::Summary SolveWithinLimits(ceres::Problem* problem, Eigen::VectorX
                                          Eigen::VectorXd* x_prev, const std::vector<double>& lower,
                                          const std::vector<double>& upper, int max_iterations,
                                          bool* at_limit);
+
+// Why the solve of `problem` (its state `x`, as `summary` reports it) is no estimate, or empty:
+// the solver failed; the state or cost is not finite; the cost per residual is over
+// `max_cost_per_residual`; or most of the marker points (LinkBearingsCost's, with a robust
+// loss; 8 or more) lie beyond 10 of their robust scales from the solution, where their Cauchy
+// weight is under 1%: robust losses keep a frame whose markers all disagree from costing much,
+// and its prior alone then solved it.
+std::string SolveFailure(const ceres::Solver::Summary& summary, const Eigen::VectorXd& x,
+                         double max_cost_per_residual, ceres::Problem* problem);
 
 }  // namespace optikin::estimate

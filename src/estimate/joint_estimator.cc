@@ -259,6 +259,7 @@ struct JointEstimator::Impl {
       double scale = 0;
       if (m.type == MeasurementType::kTagCorner) {
         if (!opt.use_tags) continue;
+        scale = opt.tag_robust_scale;
       } else if (m.type == MeasurementType::kColourMarker) {
         if (!opt.use_colour) continue;
         scale = opt.colour_robust_scale;
@@ -452,15 +453,7 @@ struct JointEstimator::Impl {
     st.final_cost = summary.final_cost;
     st.num_residuals = summary.num_residuals_reduced;
     st.converged = summary.termination_type == ceres::CONVERGENCE;
-    std::string failure;
-    if (!summary.IsSolutionUsable()) {
-      failure = "solver failed: " + summary.message;
-    } else if (!x.allFinite() || !std::isfinite(summary.final_cost)) {
-      failure = "solver diverged: the state is not finite";
-    } else if (summary.final_cost > opt.max_cost_per_residual * std::max(1, st.num_residuals)) {
-      failure = "solver diverged: cost " + std::to_string(summary.final_cost) + " for " +
-                std::to_string(st.num_residuals) + " residuals";
-    }
+    const std::string failure = SolveFailure(summary, x, opt.max_cost_per_residual, &problem);
     if (!failure.empty()) {
       st.estimated = false;
       st.message = failure;

@@ -1,7 +1,9 @@
 // The per-frame consistency check (JointOptions::chi2_inflation): marker points whose stated
 // noise is three times too small (a noise model too hopeful for the images) give a covariance
 // nine times too small without it; with it, the frame's chi-square divides their information and
-// the estimate lands inside its covariance again. Data as noisy as stated are left alone.
+// the estimate lands inside its covariance again. Data as noisy as stated are left alone. A tag
+// fitted off its edges (the tag robust loss, JointOptions::tag_robust_scale) does not pull
+// the state with it.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -85,6 +87,50 @@ TEST(Consistency, DataAsNoisyAsStatedAreLeftAlone) {
               c.mean_factor);
   EXPECT_LT(c.mean_factor, 1.05);
   EXPECT_NEAR(c.nees_per_dof, 1.0, 0.5);
+}
+
+// One of the front axle's two tags seen 1.2 px off (its edges fitted onto a shadow or a plate's
+// rim beside them: world 7's knuckle tag, docs/estimation.md) in every frame, the other tags
+// as noisy as stated (0.1 px). Plain least squares splits the difference; with the Cauchy loss
+// on each corner's innovation the tag that disagrees with the rest weighs little.
+TEST(Consistency, ATagFittedOffItsEdgesDoesNotPullTheState) {
+  const kinematics::RoverModel& rover = testing_projected::DefaultRig().rover;
+  const int roll = rover.StateIndex("front_axle_roll"),
+            height = rover.StateIndex("front_axle_height");
+  auto run = [&](double scale) {
+    testing_projected::ProjectOptions po;
+    po.sigma_px = 0.1;
+    JointOptions jo;
+    jo.tag_robust_scale = scale;
+    JointEstimator est(rover, jo);
+    std::mt19937_64 rng(77);
+    std::vector<double> prev;
+    double err_roll = 0, err_height = 0;
+    constexpr TimestampNs kStep = 100'000'000;
+    for (int k = 0; k < 10; ++k) {
+      const std::vector<double> x = testing_projected::StateAt(0.1 * k);
+      measure::FrameMeasurements f =
+          testing_projected::Project(rover, testing_projected::DefaultRig().camera, x,
+                                     k > 0 ? &prev : nullptr, k * kStep, (k - 1) * kStep, po, rng);
+      for (measure::Measurement& m : f.measurements) {
+        if (m.type != measure::MeasurementType::kTagCorner || m.id.rfind("0:", 0) != 0) continue;
+        const double px = 1.2 / 330;  // ~1.2 px at the camera's ~330 px per radian there
+        m.obs.bearing = (m.obs.bearing + px * m.obs.tangent_basis.col(0)).normalized();
+        m.obs.tangent_basis = camera::TangentBasis(m.obs.bearing);
+      }
+      const StateEstimate e = est.Estimate(f);
+      prev = x;
+      EXPECT_TRUE(e.status.estimated);
+      err_roll = std::abs(e.state[roll] - x[std::size_t(roll)]);
+      err_height = std::abs(e.state[height] - x[std::size_t(height)]);
+    }
+    return std::make_pair(err_roll, err_height);
+  };
+  const auto plain = run(0), robust = run(3);
+  std::printf("a tag 1.2 px off: front roll %.5f / height %.6f off plain, %.5f / %.6f robust\n",
+              plain.first, plain.second, robust.first, robust.second);
+  EXPECT_LT(robust.first, 0.4 * plain.first);
+  EXPECT_LT(robust.second, 0.5 * plain.second);
 }
 
 }  // namespace

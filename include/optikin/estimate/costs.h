@@ -114,6 +114,7 @@ class LinkBearingsCost : public ceres::CostFunction {
                    std::vector<CorrelatedPoints> groups = {}, bool polar_bias = false);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
+  const std::vector<PointObservation>& points() const { return points_; }
 
  private:
   std::shared_ptr<KinematicsCache> kin_;

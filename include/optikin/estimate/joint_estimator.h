@@ -49,7 +49,11 @@ struct JointOptions {
   double initial_angle_sigma = 0.3;    // [rad]
   double initial_length_sigma = 0.03;  // [m]
   double initial_wheel_sigma = kPi;    // [rad]: unknown until a correction marker is seen
-  // Cauchy loss scales, in whitened units (standard deviations); 0: plain least squares.
+  // Cauchy loss scales, in whitened units (standard deviations); 0: plain least squares. On a
+  // tag corner the loss acts on its innovation given the tag's corners before it (costs.h,
+  // CorrelatedPoints): a tag fitted off its edges (a shadow, a plate's rim beside them) weighs
+  // little against the others (docs/estimation.md, "A tag that disagrees").
+  double tag_robust_scale = 3.0;
   double colour_robust_scale = 3.0;
   double correction_robust_scale = 3.0;
   double flow_robust_scale = 3.0;
