@@ -91,6 +91,37 @@ int FarOutliers(ceres::Problem* problem, double scales, int* points) {
 
 }  // namespace
 
+double LargestPlainResidual(ceres::Problem* problem) {
+  std::vector<ceres::ResidualBlockId> ids;
+  problem->GetResidualBlocks(&ids);
+  double largest = 0;
+  std::vector<double> r;
+  for (const ceres::ResidualBlockId id : ids) {
+    const auto* f =
+        dynamic_cast<const LinkBearingsCost*>(problem->GetCostFunctionForResidualBlock(id));
+    if (!f) continue;
+    r.resize(std::size_t(f->num_residuals()));
+    if (!problem->EvaluateResidualBlock(id, false, nullptr, r.data(), nullptr)) continue;
+    for (std::size_t i = 0; i < f->points().size() && 2 * i + 1 < r.size(); ++i)
+      if (f->points()[i].robust_scale == 0)
+        largest = std::max(largest, r[2 * i] * r[2 * i] + r[2 * i + 1] * r[2 * i + 1]);
+  }
+  return largest;
+}
+
+int RobustifyPlainPoints(ceres::Problem* problem, double c) {
+  std::vector<ceres::ResidualBlockId> ids;
+  problem->GetResidualBlocks(&ids);
+  int changed = 0;
+  for (const ceres::ResidualBlockId id : ids) {
+    // The problem holds the costs as const; they are this estimator's own, built per frame.
+    auto* f = dynamic_cast<LinkBearingsCost*>(
+        const_cast<ceres::CostFunction*>(problem->GetCostFunctionForResidualBlock(id)));
+    if (f) changed += f->RobustifyPlainPoints(c);
+  }
+  return changed;
+}
+
 std::string SolveFailure(const ceres::Solver::Summary& summary, const Eigen::VectorXd& x,
                          double max_cost_per_residual, ceres::Problem* problem) {
   constexpr double kFarScales = 10;

@@ -27,6 +27,14 @@ ceres::Solver::Summary SolveWithinLimits(ceres::Problem* problem, Eigen::VectorX
                                          const std::vector<double>& upper, int max_iterations,
                                          bool* at_limit);
 
+// The largest squared whitened residual of a marker point without a robust loss (tag corners;
+// LinkBearingsCost's) at the problem's current parameters, and those points given the Cauchy
+// scale `c` (how many). A frame is solved in plain least squares first, cheaply (three
+// iterations where the Cauchy loss takes eight), and again with its tags robust only when one
+// of their corners lies far beyond its noise.
+double LargestPlainResidual(ceres::Problem* problem);
+int RobustifyPlainPoints(ceres::Problem* problem, double c);
+
 // Why the solve of `problem` (its state `x`, as `summary` reports it) is no estimate, or empty:
 // the solver failed; the state or cost is not finite; the cost per residual is over
 // `max_cost_per_residual`; or most of the marker points (LinkBearingsCost's, with a robust

@@ -30,6 +30,8 @@ namespace {
 // A wheel's angle counts as known while its variance is under (0.1 rad)^2: a marker has set it
 // (docs/replay.md: the drift counts such frames).
 constexpr double kKnownWheelVariance = 0.01;
+// A tag corner this many sd off (its whitened innovation) makes its frame's tags robust.
+constexpr double kTagOutlierSigmas = 4;
 
 enum class Kind { kAngle, kLength, kWheel };
 
@@ -258,8 +260,7 @@ struct JointEstimator::Impl {
       if (m.link < 0 || m.link >= int(rover.links.size())) continue;
       double scale = 0;
       if (m.type == MeasurementType::kTagCorner) {
-        if (!opt.use_tags) continue;
-        scale = opt.tag_robust_scale;
+        if (!opt.use_tags) continue;  // (plain: robust once one is an outlier, below)
       } else if (m.type == MeasurementType::kColourMarker) {
         if (!opt.use_colour) continue;
         scale = opt.colour_robust_scale;
@@ -445,11 +446,19 @@ struct JointEstimator::Impl {
       StartWheelsFromMarkers(start_markers, var_prior, &problem, &x, &st);
     }
     const auto t_solve = std::chrono::steady_clock::now();
-    const ceres::Solver::Summary summary =
+    ceres::Solver::Summary summary =
         SolveWithinLimits(&problem, &x, &x_prev, lower, upper, opt.max_iterations, &st.at_limit);
+    int iterations = int(summary.iterations.size()) - 1;
+    if (opt.tag_robust_scale > 0 && summary.IsSolutionUsable() &&
+        LargestPlainResidual(&problem) > kTagOutlierSigmas * kTagOutlierSigmas &&
+        RobustifyPlainPoints(&problem, opt.tag_robust_scale) > 0) {
+      summary =
+          SolveWithinLimits(&problem, &x, &x_prev, lower, upper, opt.max_iterations, &st.at_limit);
+      iterations += int(summary.iterations.size()) - 1;
+    }
     const auto t_cov = std::chrono::steady_clock::now();
     st.solve_ms = std::chrono::duration<double, std::milli>(t_cov - t_solve).count();
-    st.iterations = int(summary.iterations.size()) - 1;
+    st.iterations = iterations;
     st.final_cost = summary.final_cost;
     st.num_residuals = summary.num_residuals_reduced;
     st.converged = summary.termination_type == ceres::CONVERGENCE;

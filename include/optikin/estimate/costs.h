@@ -115,6 +115,17 @@ class LinkBearingsCost : public ceres::CostFunction {
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
   const std::vector<PointObservation>& points() const { return points_; }
+  // Gives every point without a robust loss (robust_scale 0) the Cauchy scale `c`; how many
+  // it changed. (The tag corners, once their frame is found to hold an outlier.)
+  int RobustifyPlainPoints(double c) {
+    int changed = 0;
+    for (PointObservation& o : points_)
+      if (o.robust_scale == 0) {
+        o.robust_scale = c;
+        ++changed;
+      }
+    return changed;
+  }
 
  private:
   std::shared_ptr<KinematicsCache> kin_;

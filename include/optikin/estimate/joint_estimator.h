@@ -49,8 +49,9 @@ struct JointOptions {
   double initial_angle_sigma = 0.3;    // [rad]
   double initial_length_sigma = 0.03;  // [m]
   double initial_wheel_sigma = kPi;    // [rad]: unknown until a correction marker is seen
-  // Cauchy loss scales, in whitened units (standard deviations); 0: plain least squares. On a
-  // tag corner the loss acts on its innovation given the tag's corners before it (costs.h,
+  // Cauchy loss scales, in whitened units (standard deviations); 0: plain least squares. Tag
+  // corners are solved plainly first and, when one of them is then 5 sd off, again with this
+  // loss on each corner's innovation given the tag's corners before it (costs.h,
   // CorrelatedPoints): a tag fitted off its edges (a shadow, a plate's rim beside them) weighs
   // little against the others (docs/estimation.md, "A tag that disagrees").
   double tag_robust_scale = 3.0;
