@@ -62,39 +62,13 @@ ceres::Solver::Summary SolveWithinLimits(ceres::Problem* problem, Eigen::VectorX
 
 namespace {
 
-// How many of the problem's marker points with a robust loss lie beyond `scales` of their
-// robust scale at the solution; `*points`: how many were looked at.
-int FarOutliers(ceres::Problem* problem, double scales, int* points) {
+// Calls fn(point, squared residual) for every marker point of the problem (LinkBearingsCost's)
+// at its current parameters: the point's two residual rows, whitened and through its robust
+// loss as Evaluate has them.
+template <typename Fn>
+void ForEachPointResidual(ceres::Problem* problem, Fn&& fn) {
   std::vector<ceres::ResidualBlockId> ids;
   problem->GetResidualBlocks(&ids);
-  int far = 0;
-  *points = 0;
-  std::vector<double> r;
-  for (const ceres::ResidualBlockId id : ids) {
-    const auto* f =
-        dynamic_cast<const LinkBearingsCost*>(problem->GetCostFunctionForResidualBlock(id));
-    if (!f) continue;
-    r.resize(std::size_t(f->num_residuals()));
-    if (!problem->EvaluateResidualBlock(id, false, nullptr, r.data(), nullptr)) continue;
-    for (std::size_t i = 0; i < f->points().size() && 2 * i + 1 < r.size(); ++i) {
-      const double c = f->points()[i].robust_scale;
-      if (!(c > 0)) continue;
-      ++*points;
-      // The residual through the Cauchy loss: |r|^2 = c^2 log(1 + s / c^2), s the point's
-      // squared whitened error; s > (scales c)^2 where |r|^2 > c^2 log(1 + scales^2).
-      if (r[2 * i] * r[2 * i] + r[2 * i + 1] * r[2 * i + 1] > c * c * std::log1p(scales * scales))
-        ++far;
-    }
-  }
-  return far;
-}
-
-}  // namespace
-
-double LargestPlainResidual(ceres::Problem* problem) {
-  std::vector<ceres::ResidualBlockId> ids;
-  problem->GetResidualBlocks(&ids);
-  double largest = 0;
   std::vector<double> r;
   for (const ceres::ResidualBlockId id : ids) {
     const auto* f =
@@ -103,9 +77,33 @@ double LargestPlainResidual(ceres::Problem* problem) {
     r.resize(std::size_t(f->num_residuals()));
     if (!problem->EvaluateResidualBlock(id, false, nullptr, r.data(), nullptr)) continue;
     for (std::size_t i = 0; i < f->points().size() && 2 * i + 1 < r.size(); ++i)
-      if (f->points()[i].robust_scale == 0)
-        largest = std::max(largest, r[2 * i] * r[2 * i] + r[2 * i + 1] * r[2 * i + 1]);
+      fn(f->points()[i], r[2 * i] * r[2 * i] + r[2 * i + 1] * r[2 * i + 1]);
   }
+}
+
+// How many of the problem's marker points with a robust loss lie beyond `scales` of their
+// robust scale at the solution; `*points`: how many were looked at.
+int FarOutliers(ceres::Problem* problem, double scales, int* points) {
+  int far = 0;
+  *points = 0;
+  ForEachPointResidual(problem, [&](const PointObservation& o, double r2) {
+    const double c = o.robust_scale;
+    if (!(c > 0)) return;
+    ++*points;
+    // The residual through the Cauchy loss: |r|^2 = c^2 log(1 + s / c^2), s the point's
+    // squared whitened error; s > (scales c)^2 where |r|^2 > c^2 log(1 + scales^2).
+    if (r2 > c * c * std::log1p(scales * scales)) ++far;
+  });
+  return far;
+}
+
+}  // namespace
+
+double LargestPlainResidual(ceres::Problem* problem) {
+  double largest = 0;
+  ForEachPointResidual(problem, [&](const PointObservation& o, double r2) {
+    if (o.robust_scale == 0) largest = std::max(largest, r2);
+  });
   return largest;
 }
 

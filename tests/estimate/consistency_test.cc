@@ -103,28 +103,20 @@ TEST(Consistency, ATagFittedOffItsEdgesDoesNotPullTheState) {
     JointOptions jo;
     jo.tag_robust_scale = scale;
     JointEstimator est(rover, jo);
-    std::mt19937_64 rng(77);
-    std::vector<double> prev;
-    double err_roll = 0, err_height = 0;
-    constexpr TimestampNs kStep = 100'000'000;
-    for (int k = 0; k < 10; ++k) {
-      const std::vector<double> x = testing_projected::StateAt(0.1 * k);
-      measure::FrameMeasurements f =
-          testing_projected::Project(rover, testing_projected::DefaultRig().camera, x,
-                                     k > 0 ? &prev : nullptr, k * kStep, (k - 1) * kStep, po, rng);
-      for (measure::Measurement& m : f.measurements) {
-        if (m.type != measure::MeasurementType::kTagCorner || m.id.rfind("0:", 0) != 0) continue;
-        const double px = 1.2 / 330;  // ~1.2 px at the camera's ~330 px per radian there
-        m.obs.bearing = (m.obs.bearing + px * m.obs.tangent_basis.col(0)).normalized();
-        m.obs.tangent_basis = camera::TangentBasis(m.obs.bearing);
-      }
-      const StateEstimate e = est.Estimate(f);
-      prev = x;
-      EXPECT_TRUE(e.status.estimated);
-      err_roll = std::abs(e.state[roll] - x[std::size_t(roll)]);
-      err_height = std::abs(e.state[height] - x[std::size_t(height)]);
-    }
-    return std::make_pair(err_roll, err_height);
+    const auto e =
+        testing_projected::RunDrive(est, 10, po, 77, [](int, measure::FrameMeasurements* f) {
+          for (measure::Measurement& m : f->measurements) {
+            if (m.type != measure::MeasurementType::kTagCorner || m.id.rfind("0:", 0) != 0)
+              continue;
+            const double px = 1.2 / 330;  // ~1.2 px at the camera's ~330 px per radian there
+            m.obs.bearing = (m.obs.bearing + px * m.obs.tangent_basis.col(0)).normalized();
+            m.obs.tangent_basis = camera::TangentBasis(m.obs.bearing);
+          }
+        });
+    for (const StateEstimate& s : e) EXPECT_TRUE(s.status.estimated);
+    const std::vector<double> x = testing_projected::StateAt(0.9);
+    return std::make_pair(std::abs(e.back().state[roll] - x[std::size_t(roll)]),
+                          std::abs(e.back().state[height] - x[std::size_t(height)]));
   };
   const auto plain = run(0), robust = run(3);
   std::printf("a tag 1.2 px off: front roll %.5f / height %.6f off plain, %.5f / %.6f robust\n",

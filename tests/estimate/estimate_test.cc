@@ -29,6 +29,7 @@ using kinematics::Rigid3d;
 using measure::MeasurementType;
 using testing_projected::Project;
 using testing_projected::ProjectOptions;
+using testing_projected::RunDrive;
 
 const std::string kRover = std::string(OPTIKIN_SOURCE_DIR) + "/calib/rover.yaml";
 
@@ -351,25 +352,6 @@ TEST(Costs, RayCylinderFindsTheNearSide) {
   EXPECT_TRUE(grazing);  // passes beside the wheel: the nearest point, on the cylinder
   EXPECT_NEAR(std::hypot(p[1], p[2]), 0.1, 1e-12);
   EXPECT_FALSE(RayCylinder(cam_from_wheel, -Vec3d::UnitZ(), 0.1, &p));  // points away
-}
-
-// Runs frames 0..k-1 of the drive through an estimator.
-template <typename Est>
-std::vector<StateEstimate> RunDrive(
-    Est& est, int frames, const ProjectOptions& po, std::uint64_t seed,
-    const std::function<void(int, measure::FrameMeasurements*)>& edit = nullptr) {
-  std::mt19937_64 rng(seed);
-  std::vector<StateEstimate> out;
-  std::vector<double> prev;
-  for (int k = 0; k < frames; ++k) {
-    const std::vector<double> x = StateAt(0.1 * k);
-    auto f = Project(Rover(), Cam(), x, k > 0 ? &prev : nullptr, k * kPeriod, (k - 1) * kPeriod, po,
-                     rng);
-    if (edit) edit(k, &f);
-    out.push_back(est.Estimate(f));
-    prev = x;
-  }
-  return out;
 }
 
 // The error of frame k's estimate against the drive's truth.

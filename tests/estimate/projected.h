@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
+#include <functional>
 #include <map>
 #include <random>
 #include <string>
@@ -14,6 +16,7 @@
 #include <Eigen/Cholesky>
 
 #include "optikin/camera/sphere.h"
+#include "optikin/estimate/estimate.h"
 #include "optikin/io/rover_io.h"
 #include "optikin/measure/measurer.h"
 
@@ -203,6 +206,27 @@ inline measure::FrameMeasurements Project(const optikin::kinematics::RoverModel&
     }
   }
   return f;
+}
+
+// Frames 0..frames-1 of the drive (StateAt, 10 frames/s) of the default rover through an
+// estimator, each frame's measurements passed to `edit` first (null: none).
+template <typename Est>
+std::vector<optikin::estimate::StateEstimate> RunDrive(
+    Est& est, int frames, const ProjectOptions& po, std::uint64_t seed,
+    const std::function<void(int, measure::FrameMeasurements*)>& edit = nullptr) {
+  constexpr optikin::TimestampNs kPeriod = 100'000'000;
+  std::mt19937_64 rng(seed);
+  std::vector<optikin::estimate::StateEstimate> out;
+  std::vector<double> prev;
+  for (int k = 0; k < frames; ++k) {
+    const std::vector<double> x = StateAt(0.1 * k);
+    auto f = Project(DefaultRig().rover, DefaultRig().camera, x, k > 0 ? &prev : nullptr,
+                     k * kPeriod, (k - 1) * kPeriod, po, rng);
+    if (edit) edit(k, &f);
+    out.push_back(est.Estimate(f));
+    prev = x;
+  }
+  return out;
 }
 
 }  // namespace testing_projected
