@@ -107,19 +107,6 @@ double LargestPlainResidual(ceres::Problem* problem) {
   return largest;
 }
 
-int RobustifyPlainPoints(ceres::Problem* problem, double c) {
-  std::vector<ceres::ResidualBlockId> ids;
-  problem->GetResidualBlocks(&ids);
-  int changed = 0;
-  for (const ceres::ResidualBlockId id : ids) {
-    // The problem holds the costs as const; they are this estimator's own, built per frame.
-    auto* f = dynamic_cast<LinkBearingsCost*>(
-        const_cast<ceres::CostFunction*>(problem->GetCostFunctionForResidualBlock(id)));
-    if (f) changed += f->RobustifyPlainPoints(c);
-  }
-  return changed;
-}
-
 std::string SolveFailure(const ceres::Solver::Summary& summary, const Eigen::VectorXd& x,
                          double max_cost_per_residual, ceres::Problem* problem) {
   constexpr double kFarScales = 10;

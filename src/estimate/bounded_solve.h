@@ -28,12 +28,11 @@ ceres::Solver::Summary SolveWithinLimits(ceres::Problem* problem, Eigen::VectorX
                                          bool* at_limit);
 
 // The largest squared whitened residual of a marker point without a robust loss (tag corners;
-// LinkBearingsCost's) at the problem's current parameters, and those points given the Cauchy
-// scale `c` (how many). A frame is solved in plain least squares first, cheaply (three
-// iterations where the Cauchy loss takes eight), and again with its tags robust only when one
-// of their corners lies far beyond its noise.
+// LinkBearingsCost's) at the problem's current parameters. A frame is solved in plain least
+// squares first, cheaply (three iterations where the Cauchy loss takes eight), and again with
+// its tags robust (LinkBearingsCost::RobustifyPlainPoints) only when one of their corners lies
+// far beyond its noise.
 double LargestPlainResidual(ceres::Problem* problem);
-int RobustifyPlainPoints(ceres::Problem* problem, double c);
 
 // Why the solve of `problem` (its state `x`, as `summary` reports it) is no estimate, or empty:
 // the solver failed; the state or cost is not finite; the cost per residual is over

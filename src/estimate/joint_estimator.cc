@@ -309,12 +309,14 @@ struct JointEstimator::Impl {
           new GaussianPriorCost(Eigen::VectorXd::Zero(1),
                                 Eigen::MatrixXd::Constant(1, 1, 1 / opt.tag_polar_bias_sigma)),
           nullptr, &polar_bias);
+    std::vector<LinkBearingsCost*> point_costs;  // (the problem owns them)
     for (auto& [link, obs] : points) {
       // A tag's corners share fitted edges: whitened together (docs/estimation.md).
       std::vector<CorrelatedPoints> groups = GroupTagCorners(&point_sources[link], &obs);
       const bool bias = link_has_tags.count(link) > 0;
       auto* cost = new LinkBearingsCost(kin, rover.cam_from_mount, link, std::move(obs),
                                         std::move(groups), bias);
+      point_costs.push_back(cost);
       if (bias)
         problem.AddResidualBlock(cost, nullptr, x.data(), &polar_bias);
       else
@@ -450,11 +452,15 @@ struct JointEstimator::Impl {
         SolveWithinLimits(&problem, &x, &x_prev, lower, upper, opt.max_iterations, &st.at_limit);
     int iterations = int(summary.iterations.size()) - 1;
     if (opt.tag_robust_scale > 0 && summary.IsSolutionUsable() &&
-        LargestPlainResidual(&problem) > kTagOutlierSigmas * kTagOutlierSigmas &&
-        RobustifyPlainPoints(&problem, opt.tag_robust_scale) > 0) {
-      summary =
-          SolveWithinLimits(&problem, &x, &x_prev, lower, upper, opt.max_iterations, &st.at_limit);
-      iterations += int(summary.iterations.size()) - 1;
+        LargestPlainResidual(&problem) > kTagOutlierSigmas * kTagOutlierSigmas) {
+      int robustified = 0;
+      for (LinkBearingsCost* c : point_costs)
+        robustified += c->RobustifyPlainPoints(opt.tag_robust_scale);
+      if (robustified > 0) {
+        summary = SolveWithinLimits(&problem, &x, &x_prev, lower, upper, opt.max_iterations,
+                                    &st.at_limit);
+        iterations += int(summary.iterations.size()) - 1;
+      }
     }
     const auto t_cov = std::chrono::steady_clock::now();
     st.solve_ms = std::chrono::duration<double, std::milli>(t_cov - t_solve).count();
