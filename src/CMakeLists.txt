@@ -21,7 +21,7 @@ add_library(optikin_estimate STATIC estimate/costs.cc estimate/joint_estimator.c
                                     estimate/kinematics_jacobian.cc estimate/sequential_estimator.cc
                                     estimate/wheel_anchors.cc estimate/coarse_search.cc
                                     estimate/bounded_solve.cc estimate/wheel_consensus.cc
-                                    estimate/joint_covariance.cc)
+                                    estimate/joint_covariance.cc estimate/smoother.cc)
 target_link_libraries(optikin_estimate PUBLIC optikin_camera optikin_kinematics Ceres::ceres)
 optikin_target_defaults(optikin_estimate)
 

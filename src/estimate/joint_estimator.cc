@@ -523,6 +523,15 @@ struct JointEstimator::Impl {
         out.covariance(s, s) = var_prior[s];  // never a zero variance for a carried joint
     }
     out.state = x;
+    if (!start && st.covariance_ok && full.rows() >= 2 * n) {
+      out.previous_timestamp_ns = prev.timestamp_ns;
+      out.previous_state = x_prev;
+      out.previous_covariance = full.block(n, n, n, n);
+      out.previous_cross_covariance = full.block(n, 0, n, n);
+      out.previous_tied.resize(std::size_t(n));
+      for (std::size_t i = 0; i < std::size_t(n); ++i)
+        out.previous_tied[i] = out.observed[i] && (kind[i] != Kind::kWheel || velocity_known[i]);
+    }
     st.estimated = true;
     // Velocity: from two observed frames in a row; otherwise the last one is kept (a carried
     // joint moves on as it did), and after a start it is unknown. A carried wheel also follows

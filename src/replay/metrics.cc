@@ -274,6 +274,8 @@ void WriteMetricsJson(const std::string& path, const Report& r) {
     skipped.push_back({{"timestamp_ns", t}, {"reason", why}});
   j["skipped_frames"] = skipped;
   j["warnings"] = r.warnings;
+  j["smoothing"] = {{"states", r.smoothed},
+                    {"lag_frames", r.smoothed == "none" ? 0 : r.smooth_lag}};
   nlohmann::json& sig = j["reference_sigma"] = nlohmann::json::object();
   for (std::size_t k = 0; k < r.joints.size(); ++k)
     if (k < r.reference_sigma.size() && r.reference_sigma[k] > 0)

@@ -1,10 +1,12 @@
 #include "optikin/replay/runner.h"
 
 #include <chrono>
+#include <functional>
 #include <memory>
 
 #include "optikin/core/clock.h"
 #include "optikin/core/error.h"
+#include "optikin/estimate/smoother.h"
 #include "optikin/io/measurements_io.h"
 #include "optikin/io/states_io.h"
 #include "optikin/replay/pipeline.h"
@@ -21,13 +23,42 @@ RunResult RunLog(const io::Log& log, const io::RoverSetup& setup, const RunOptio
   po.measure = o.measure;
   Pipeline pipeline(setup, po);  // throws for an unknown method, before any file is opened
   std::vector<std::unique_ptr<io::StatesWriter>> writers;
+  std::vector<estimate::FixedLagSmoother> smoothers;
+  std::vector<bool> is_wheel;
+  for (const JointInfo& j : DescribeJoints(rover)) is_wheel.push_back(j.wheel);
+  const std::vector<int> smoothed = estimate::StatesToSmooth(o.smooth, is_wheel);
   RunResult result;
   result.frames = log.frames.size();
+  result.smoothed = smoothed.empty() ? "none" : o.smooth;
+  result.smooth_lag = o.smooth_lag;
   for (const MethodOutput& out : o.methods) {
     writers.push_back(std::make_unique<io::StatesWriter>(out.states_path, out.covariance_path,
                                                          rover.state_names));
+    smoothers.emplace_back(smoothed, o.smooth_lag);
     result.methods.push_back({out.method, {}, {}});
   }
+  // A frame goes to its method's smoother, and what the smoother hands back to the file.
+  auto append = [&](std::size_t k, std::vector<estimate::SmootherFrame> done) {
+    for (estimate::SmootherFrame& f : done)
+      writers[k]->Append(f.timestamp_ns, f.has_estimate ? &f.estimate : nullptr, f.status,
+                         f.message);
+  };
+  auto write = [&](std::size_t k, estimate::SmootherFrame f) {
+    append(k, smoothers[k].Push(std::move(f)));
+  };
+  auto flush = [&] {
+    for (std::size_t k = 0; k < writers.size(); ++k) append(k, smoothers[k].Flush());
+  };
+  // Should a frame throw, the frames the smoothers hold still reach the .partial files.
+  struct FlushOnUnwind {
+    std::function<void()> flush;
+    ~FlushOnUnwind() {
+      try {
+        flush();
+      } catch (...) {
+      }
+    }
+  } flush_on_unwind{flush};
   std::unique_ptr<io::MeasurementsReader> reader;
   if (!o.measurements_file.empty())
     reader = std::make_unique<io::MeasurementsReader>(o.measurements_file);
@@ -81,17 +112,28 @@ RunResult RunLog(const io::Log& log, const io::RoverSetup& setup, const RunOptio
     result.measure_ms.push_back(measure_ms);
     if (r.skipped.empty()) {
       for (std::size_t k = 0; k < writers.size(); ++k) {
-        writers[k]->Append(t, &r.estimates[k]);
+        estimate::SmootherFrame f;
+        f.timestamp_ns = t;
+        f.has_estimate = true;
+        f.estimate = std::move(r.estimates[k]);
+        f.status = "failed";  // (StatesWriter's word for an estimate that is not estimated)
+        write(k, std::move(f));
         result.methods[k].estimate_ms.push_back(r.times.method_ms[k]);
         result.methods[k].ms_per_frame.push_back(read_ms + measure_ms + r.times.method_ms[k]);
       }
     } else {
-      const std::string status = reader ? "no_measurements" : "failed";
-      for (auto& w : writers) w->Append(t, nullptr, status, r.skipped);
+      for (std::size_t k = 0; k < writers.size(); ++k) {
+        estimate::SmootherFrame f;
+        f.timestamp_ns = t;
+        f.status = reader ? "no_measurements" : "failed";
+        f.message = r.skipped;
+        write(k, std::move(f));
+      }
     }
     result.processed = i + 1;
     if (o.progress) o.progress(i + 1, log.frames.size());
   }
+  flush();
   for (auto& w : writers) w->Close();
   if (measurements_out) measurements_out->Close();
   return result;
@@ -112,6 +154,8 @@ Report NewReport(const io::Log& log, const RunResult& run, const std::string& re
   if (log.frames.size() > 1)
     r.duration_s = 1e-9 * double(log.frames.back().timestamp_ns - log.frames.front().timestamp_ns);
   r.joints = std::move(joints);
+  r.smoothed = run.smoothed;
+  r.smooth_lag = run.smooth_lag;
   return r;
 }
 

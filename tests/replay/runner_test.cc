@@ -1,12 +1,14 @@
 // replay::RunLog on a small rendered log: decoding the next image on a second thread changes
 // nothing, a frame that cannot be read is counted and written as failed, and a stop request ends
-// the run with every file closed.
+// the run with every file closed. Smoothing the wheels writes every frame in order, the other
+// states and methods as they were.
 #include "optikin/replay/runner.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -45,7 +47,8 @@ class RunLogTest : public ::testing::Test {
   static void TearDownTestSuite() { fs::remove_all(dir_); }
 
   RunResult Run(const std::string& out, bool prefetch, const std::atomic<bool>* stop = nullptr,
-                std::vector<TimestampNs>* skipped = nullptr) {
+                std::vector<TimestampNs>* skipped = nullptr, const std::string& smooth = "none",
+                std::size_t smooth_lag = 1000) {
     const io::Log log = io::ReadLog(dir_ + "/log");
     io::RoverSetup setup = io::ReadRoverSetup(log.rover_file);
     setup.camera = io::ReadCamera(log.camera_file);  // the log's (scaled) camera
@@ -55,6 +58,8 @@ class RunLogTest : public ::testing::Test {
                  {"sequential", out + "/sequential.csv", ""}};
     o.prefetch_images = prefetch;
     o.stop = stop;
+    o.smooth = smooth;
+    o.smooth_lag = smooth_lag;
     if (skipped)
       o.skipped = [skipped](TimestampNs t, const std::string&) { skipped->push_back(t); };
     return RunLog(log, setup, o);
@@ -95,6 +100,42 @@ TEST_F(RunLogTest, AnUnreadableFrameIsCountedAndTheRunGoesOn) {
   ASSERT_EQ(t.timestamps_ns.size(), 6u);
   EXPECT_EQ(t.status[2], "failed");
   EXPECT_TRUE(std::isfinite(t.values[3][0])) << "the next frame is estimated";
+}
+
+TEST_F(RunLogTest, SmoothingTheWheelsChangesOnlyTheirColumns) {
+  const io::Log log = io::ReadLog(dir_ + "/log");
+  const std::string victim = log.ImagePath(4);
+  const std::string saved = ReadAll(victim);
+  std::ofstream(victim) << "not a png";
+  const RunResult plain = Run(dir_ + "/e", true);
+  // A lag of 2: frames are handed out while the run goes on, and the rest at its end.
+  const RunResult smoothed = Run(dir_ + "/f", true, nullptr, nullptr, "wheels", 2);
+  std::ofstream(victim, std::ios::binary) << saved;
+  EXPECT_EQ(plain.smoothed, "none");
+  EXPECT_EQ(smoothed.smoothed, "wheels");
+  EXPECT_EQ(ReadAll(dir_ + "/e/sequential.csv"), ReadAll(dir_ + "/f/sequential.csv"));
+  const io::StatesTable a = io::ReadStates(dir_ + "/e/joint.csv");
+  const io::StatesTable b = io::ReadStates(dir_ + "/f/joint.csv");
+  ASSERT_EQ(b.timestamps_ns, a.timestamps_ns);
+  ASSERT_EQ(b.timestamps_ns.size(), 6u);
+  EXPECT_EQ(b.status, a.status);
+  EXPECT_EQ(b.status[4], "failed");
+  int wheel_changes = 0;
+  for (std::size_t j = 0; j < a.joints.size(); ++j) {
+    const bool wheel = a.joints[j].rfind("wheel_", 0) == 0;
+    for (std::size_t f = 0; f < a.timestamps_ns.size(); ++f) {
+      if (!std::isfinite(a.values[f][j])) {
+        EXPECT_FALSE(std::isfinite(b.values[f][j]));
+        continue;
+      }
+      if (!wheel) {
+        EXPECT_EQ(b.values[f][j], a.values[f][j]) << a.joints[j] << " frame " << f;
+        EXPECT_EQ(b.sigmas[f][j], a.sigmas[f][j]) << a.joints[j] << " frame " << f;
+      }
+      wheel_changes += wheel && b.values[f][j] != a.values[f][j];
+    }
+  }
+  EXPECT_GT(wheel_changes, 0);
 }
 
 TEST_F(RunLogTest, AStopRequestEndsTheRunWithTheFilesClosed) {

@@ -312,6 +312,9 @@ TEST(Cli, ReplayComparesBothMethodsWithTheReference) {
   EXPECT_EQ(m["frames"], 10);
   EXPECT_EQ(m["interrupted"], false);
   EXPECT_TRUE(m["reference_sigma"].contains("front_axle_roll"));
+  // Offline, the joint method's wheels are smoothed by default, and the report says so.
+  EXPECT_EQ(m["smoothing"]["states"], "wheels");
+  EXPECT_EQ(m["smoothing"]["lag_frames"], 1000);
   for (const char* method : {"joint", "sequential"}) {
     const nlohmann::json& mm = m["methods"][method];
     EXPECT_EQ(mm["frames_estimated"], 10) << method;
@@ -403,7 +406,9 @@ TEST(Cli, ReplayStopsCleanlyOnCtrlCAndKeepsWhatItComputed) {
   const auto& log = rendered.log;
   const auto& out = rendered.out;
   LoopTheLog(log, 2000);
-  const pid_t pid = StartReplay(log, out);
+  // Smoothed over 2 frames: rows reach the files while it runs, and the frames the smoother
+  // holds when it stops are written too.
+  const pid_t pid = StartReplay(log, out, {"--smooth-lag", "2"});
   ASSERT_GE(pid, 0);
   const auto partial = out / "joint" / "covariance.jsonl.partial";
   for (int i = 0; i < 1200 && !(std::filesystem::exists(partial) && CountLines(partial) >= 3); ++i)

@@ -56,11 +56,20 @@ void AddCameraResponseCommand(CLI::App* camera);
 std::vector<std::string> MethodsFor(const kinematics::RoverModel& rover,
                                     const std::vector<std::string>& methods);
 
+// Offline smoothing of the joint method's estimates (estimate/smoother.h): which states, and
+// over how many later frames. `optikin estimate` and `optikin replay` smooth the wheels.
+struct SmoothArgs {
+  std::string states = "wheels";
+  std::size_t lag = 1000;
+};
+void AddSmoothOptions(CLI::App* command, SmoothArgs* args);
+
 // `optikin replay`, also run by `optikin demo` (docs/replay.md).
 struct ReplayRequest {
   std::string log, out, rover, camera, measurements;
   std::vector<std::string> methods = {"joint", "sequential"};
   bool plots = true;
+  SmoothArgs smooth;
 };
 struct ReplaySummary {
   bool interrupted = false;

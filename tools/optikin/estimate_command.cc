@@ -34,6 +34,7 @@ struct EstimateArgs {
   bool write_measurements = false;
   int flow_tracks = estimate::JointOptions().max_flow_tracks_per_wheel;
   std::vector<std::string> use = {"tags", "colour", "correction", "flow"};
+  SmoothArgs smooth;
 };
 
 // `optikin estimate` on a synthetic log: each method against the truth, printed and written to
@@ -90,6 +91,8 @@ void Run(const EstimateArgs& a) {
   o.joint.use_correction = uses("correction");
   o.joint.use_flow = uses("flow");
   o.measurements_file = a.measurements;
+  o.smooth = a.smooth.states;
+  o.smooth_lag = a.smooth.lag;
   // The tags on a second thread when there is a second core (the same results).
   o.measure.threads = std::thread::hardware_concurrency() > 1 ? 2 : 1;
   if (a.write_measurements && a.measurements.empty())
@@ -138,6 +141,7 @@ void RegisterEstimateCommand(CLI::App& app) {
                 "flow)")
       ->check(CLI::IsMember({"tags", "colour", "correction", "flow"}))
       ->delimiter(',');
+  AddSmoothOptions(c, &a->smooth);
   c->add_flag("--write-measurements", a->write_measurements,
               "Also write what the detectors saw to DIR/measurements.jsonl (for --measurements)");
   c->callback([a] { Run(*a); });

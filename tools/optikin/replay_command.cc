@@ -201,6 +201,8 @@ ReplaySummary Replay(const ReplayRequest& r) {
         {m, r.out + "/" + m + "/states.csv", r.out + "/" + m + "/covariance.jsonl"});
   }
   o.measurements_file = r.measurements;
+  o.smooth = r.smooth.states;
+  o.smooth_lag = r.smooth.lag;
   // The tags on a second thread when there is a second core (the same results).
   o.measure.threads = std::thread::hardware_concurrency() > 1 ? 2 : 1;
   ReplayProgress progress("replay");
@@ -318,6 +320,7 @@ void RegisterReplayCommand(CLI::App& app) {
   c->add_option("--camera", a->request.camera, "Camera file (default: the log's camera.yaml)");
   c->add_option("--measurements", a->request.measurements,
                 "Use a measurements.jsonl from `optikin measure` instead of the images");
+  AddSmoothOptions(c, &a->request.smooth);
   c->add_flag(
       "--no-plots", [a](std::int64_t) { a->request.plots = false; }, "Do not draw the plots");
   c->callback([a] {
@@ -336,6 +339,18 @@ io::Log ReadLogWarning(const std::string& dir) {
   for (const std::string& w : log.warnings)
     std::fprintf(stderr, "optikin: warning: %s\n", w.c_str());
   return log;
+}
+
+void AddSmoothOptions(CLI::App* c, SmoothArgs* a) {
+  c->add_option("--smooth", a->states,
+                "Joint method: smooth these states back over later frames (none, wheels, all; "
+                "docs/estimation.md)")
+      ->check(CLI::IsMember({"none", "wheels", "all"}))
+      ->capture_default_str();
+  c->add_option("--smooth-lag", a->lag,
+                "Smoothing: a frame's estimate uses at least this many later frames")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
 }
 
 std::vector<std::string> MethodsFor(const kinematics::RoverModel& rover,

@@ -50,6 +50,19 @@ struct StateEstimate {
   // observed, with a large variance.
   std::vector<bool> observed;
   FrameStatus status;
+  // The previous frame's state as this frame's problem solved it again (that problem is a
+  // lag-one smoother), its covariance and its covariance with `state`, all given the frames up
+  // to this one: what the fixed-lag smoother (smoother.h) carries back. Empty at a start and
+  // from an estimator that does not form them (the sequential method).
+  TimestampNs previous_timestamp_ns = 0;
+  Eigen::VectorXd previous_state;
+  Eigen::MatrixXd previous_covariance;        // Cov(previous_state)
+  Eigen::MatrixXd previous_cross_covariance;  // Cov(previous_state, state)
+  // Per state: the tie between the two is a measured motion that could be checked, not the
+  // prediction's guess. False for a state carried by the prediction, and for a wheel whose speed
+  // was not known yet: its flow may have locked onto the tread's pattern at the wrong shift with
+  // nothing to refuse it (harmless going forward, where the angle is not known yet either).
+  std::vector<bool> previous_tied;
 
   // sqrt of the covariance's diagonal (NaN for a negative variance). Inline: the io layer writes
   // it without linking the estimators.

@@ -106,6 +106,9 @@ struct Report {
   std::vector<std::string> warnings;
   std::vector<JointInfo> joints;
   std::vector<double> reference_sigma;
+  // The joint method's offline smoothing (RunOptions::smooth): which states, over how many frames.
+  std::string smoothed = "none";
+  std::size_t smooth_lag = 0;
   std::vector<MethodMetrics> methods;        // against the reference
   std::vector<MethodMetrics> against_truth;  // synthetic logs only
 };

@@ -29,6 +29,11 @@ struct RunOptions {
   measure::MeasureOptions measure;
   std::string measurements_file;  // read these instead of measuring the images (empty: measure)
   std::string measurements_out;   // also write what was measured here (empty: no)
+  // Offline smoothing (estimate/smoother.h, docs/estimation.md "Smoothing a log offline"): the
+  // states to smooth back, "none", "wheels" or "all", and over how many later frames. Only the
+  // joint method's estimates carry what it needs; the others are written as estimated.
+  std::string smooth = "none";
+  std::size_t smooth_lag = 1000;
   // Decode the next two frames' images on other threads while this one is measured and
   // estimated (same results; false: one thread).
   bool prefetch_images = true;
@@ -60,6 +65,8 @@ struct RunResult {
   std::vector<SkippedFrame> skipped_frames;  // which, and why
   int unmatched = 0;  // measurement lines (--measurements) for no camera frame
   bool interrupted = false;
+  std::string smoothed = "none";  // the states smoothed (RunOptions::smooth; none when none were)
+  std::size_t smooth_lag = 0;
   std::vector<MethodRun> methods;  // in RunOptions::methods order
   // Per processed frame [ms]: waiting for the image to be read and decoded (with prefetching,
   // only what the decoding thread had not finished), and measuring it (0 when the measurements
