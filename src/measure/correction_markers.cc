@@ -18,6 +18,13 @@ constexpr double kMarkerEdgeSigmaCells = 0.05;
 // Wheel angle [rad] beyond which a correction marker predicted off the seen arc is not
 // searched for, once the wheel's flow tracks it.
 constexpr double kCorrectionSearchMargin = 0.3;
+// What two edges' distance apart `span` says of their midpoint against the marker's size
+// `expected` [cells]: two edges with independent errors of sd s are typically s sqrt(2) further
+// apart or closer than they should be, and their midpoint s / sqrt(2) off, so d / 2 for a misfit
+// d. What moves them: a shadow on one side, a lit rim, a blur the threshold takes unevenly (the
+// randomised worlds' markers were 0.001-0.008 rad off, scattered or biased per wheel, against a
+// sd of 0.05 px taken before).
+double MarkerMisfit(double span, double expected) { return 0.5 * std::abs(span - expected); }
 // A patch's edges: the step across each, marker over tread, at least this.
 constexpr double kPatchEdgeRatio = 1.5;
 // A stripe fainter than `brightness` (CorrectionMarkerOptions::stripe_brightness and up), as
@@ -55,7 +62,7 @@ bool HalfCrossing(const std::vector<double>& p, int edge, int dir, double min_ra
 }  // namespace
 
 bool CorrectionMarkerFinder::MarkerEdges(const Unrolled& u, const cv::Rect& comp, bool along_rows,
-                                         double min_ratio, double* centre) {
+                                         double min_ratio, double* centre, double* span) {
   constexpr int kPad = 5;
   const int n = along_rows ? comp.height : comp.width;
   const int m0 = along_rows ? comp.x : comp.y, m = along_rows ? comp.width : comp.height;
@@ -79,6 +86,7 @@ bool CorrectionMarkerFinder::MarkerEdges(const Unrolled& u, const cv::Rect& comp
       !HalfCrossing(p, kPad + n - 1, -1, min_ratio, &hi))
     return false;
   *centre = start + 0.5 * (lo + hi);
+  if (span) *span = hi - lo;
   return true;
 }
 
@@ -290,23 +298,23 @@ void CorrectionMarkerFinder::Find(const std::vector<Unrolled>& unrolled,
     cv::Rect comp;
     double row = 0, col = 0, area = 0;
     bool row_from_edges = false, from_edges = false;
+    const double length_rows = cm.length / w.cyl.radius / dphi, width_cols = cm.width / dx;
+    double span_rows = length_rows, span_cols = width_cols;  // as measured between the edges
     if (cm.width > 0.8 * w.cyl.width) {
       // A stripe across (nearly) the whole tread: its leading and trailing edges, its middle
       // across the tread the wheel's (it has no side edges to read).
-      if (!FindStripe(u, cm.length / w.cyl.radius / dphi, opt_, &comp)) continue;
-      row_from_edges = MarkerEdges(u, comp, true, opt_.stripe_brightness, &row);
+      if (!FindStripe(u, length_rows, opt_, &comp)) continue;
+      row_from_edges = MarkerEdges(u, comp, true, opt_.stripe_brightness, &row, &span_rows);
       if (!row_from_edges) continue;
       col = 0.5 * (u.lin.cols - 1);
       area = comp.area();
     } else {
-      if (!FindPatch(u, (cm.length / w.cyl.radius / dphi) * (cm.width / dx), dphi, &comp, &row,
-                     &col, &area))
-        continue;
+      if (!FindPatch(u, length_rows * width_cols, dphi, &comp, &row, &col, &area)) continue;
       // The centre from the marker's four edges, each where the profile across it crosses
       // halfway between the tread and the marker beside it; the thresholded component's
       // centroid when an edge is not found (a neighbour too close, the grid's end).
-      row_from_edges = MarkerEdges(u, comp, true, kPatchEdgeRatio, &row);
-      from_edges = MarkerEdges(u, comp, false, kPatchEdgeRatio, &col) && row_from_edges;
+      row_from_edges = MarkerEdges(u, comp, true, kPatchEdgeRatio, &row, &span_rows);
+      from_edges = MarkerEdges(u, comp, false, kPatchEdgeRatio, &col, &span_cols) && row_from_edges;
     }
     const double phi = treads_.Phi(u, row, wi), x = treads_.X(u, col, wi);
     if (Treads::Facing(T, w, phi, x) < kCorrectionMarkerMinCos) continue;
@@ -316,12 +324,30 @@ void CorrectionMarkerFinder::Find(const std::vector<Unrolled>& unrolled,
     m.link_name = rover_.links[std::size_t(w.link)].name;
     m.id = m.link_name + ":correction";
     m.p_in_link = Treads::TreadPoint(w, cm.angle, 0);
-    if (!cam_.Project(Vec3d(T * Treads::TreadPoint(w, phi, x)), &m.pixel)) continue;
-    // Centroid noise in cells (about pixels), and the same as an angle.
+    Vec2d next_row, next_col;  // a cell on along the turn and across the tread
+    if (!cam_.Project(Vec3d(T * Treads::TreadPoint(w, phi, x)), &m.pixel) ||
+        !cam_.Project(Vec3d(T * Treads::TreadPoint(w, phi + dphi, x)), &next_row) ||
+        !cam_.Project(Vec3d(T * Treads::TreadPoint(w, phi, x + dx)), &next_col))
+      continue;
+    // The centre's noise. The edges are found to kMarkerEdgeSigmaCells of a pixel (the grid's
+    // cells are about pixels; resampled finer, they add nothing), or the thresholded
+    // component's centroid to centroid_sigma; and where the two edges' distance apart
+    // disagrees with the marker's size, the centre is in doubt by half the misfit along that
+    // axis of the tread (MarkerEdgeSigma), taken into pixels through the grid's cells there.
     const double centroid_sigma = std::max(0.2, 1.2 / std::sqrt(area));
-    const double sigma_cells = from_edges ? kMarkerEdgeSigmaCells : centroid_sigma;
-    const double along_sigma = row_from_edges ? kMarkerEdgeSigmaCells : centroid_sigma;
-    if (!FromPixel(cam_, m.pixel, sigma_cells, &m.obs)) continue;
+    const double floor_px = from_edges ? kMarkerEdgeSigmaCells : centroid_sigma;
+    const double misfit_along = row_from_edges ? MarkerMisfit(span_rows, length_rows) : 0.0;
+    const double misfit_across = from_edges ? MarkerMisfit(span_cols, width_cols) : 0.0;
+    Mat2d cells_to_px;
+    cells_to_px << next_row - m.pixel, next_col - m.pixel;
+    const Mat2d cov_px =
+        floor_px * floor_px * Mat2d::Identity() +
+        cells_to_px *
+            Vec2d(misfit_along * misfit_along, misfit_across * misfit_across).asDiagonal() *
+            cells_to_px.transpose();
+    const double along_sigma =
+        row_from_edges ? std::hypot(kMarkerEdgeSigmaCells, misfit_along) : centroid_sigma;
+    if (!camera::PixelToBearing(cam_, m.pixel, cov_px, &m.obs)) continue;
     // The marker (material angle a) is seen at phi = a + sign * theta.
     double theta = std::remainder(treads_.PhiSign(w) * (phi - cm.angle), 2 * kPi);
     if (theta < 0) theta += 2 * kPi;

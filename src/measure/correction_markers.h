@@ -52,9 +52,9 @@ class CorrectionMarkerFinder {
                  double* col, double* area) const;
   // One pair of those edges: along the rows (the leading and trailing edges; `centre` a row) or
   // along the columns (the sides; a column). False when either edge is not found or is a step
-  // of less than `min_ratio`, inside over outside.
+  // of less than `min_ratio`, inside over outside. `span`: the two edges' distance apart.
   static bool MarkerEdges(const Unrolled& u, const cv::Rect& comp, bool along_rows,
-                          double min_ratio, double* centre);
+                          double min_ratio, double* centre, double* span = nullptr);
   bool MarkerCanBeSeen(const Unrolled& u, std::size_t wi, const double* state,
                        const std::vector<bool>& angle_tracked) const;
 

@@ -38,6 +38,45 @@ TEST(CorrectionMarkers, SeenWhenFacingTheCameraAndGivesTheWheelAngle) {
   EXPECT_GT(seen["wheel_fl"]->wheel_angle_sigma, 0);
 }
 
+// A marker's sigma widens with what its edges show: when they lie further apart than the
+// rover file's marker size says (a file that gives the paint's size wrong, a rim lit on one
+// side), the centre is in doubt by as much, and the angle it gives stays within that sigma.
+TEST(CorrectionMarkers, EdgesThatDisagreeWithTheMarkersSizeWidenItsSigma) {
+  const sim::Renderer r(Rig().rover, Rig().camera, sim::RenderOptions());
+  kinematics::RoverModel shorter = Rig().rover;  // the file says 85% of the painted length
+  const int link = shorter.LinkIndex("wheel_fl");
+  for (kinematics::CorrectionMarker& cm : shorter.links[std::size_t(link)].correction_markers)
+    cm.length *= 0.85;
+  const int fl = Rig().rover.StateIndex("wheel_fl");
+  auto measure = [&](const kinematics::RoverModel& rover, const Image& im, const double* q,
+                     double* sigma, double* error) {
+    Measurer meas(rover, Rig().camera);
+    const FrameMeasurements f = meas.Measure(im, 0, q);
+    for (const Measurement* m : OfType(f, MeasurementType::kCorrectionMarker))
+      if (m->link_name == "wheel_fl") {
+        *sigma = m->wheel_angle_sigma;
+        *error = std::remainder(m->wheel_angle - q[fl], 2 * kPi);
+        return true;
+      }
+    return false;
+  };
+  int both = 0;
+  for (int k = 0; k < 5; ++k) {
+    std::vector<double> q = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    for (int w = 6; w < 10; ++w) q[std::size_t(w)] = -0.88 + 0.04 * (k - 2);
+    const Image im = r.Render(q.data(), {}, {}, std::uint64_t(60 + k));
+    double sigma_right = 0, error_right = 0, sigma_wrong = 0, error_wrong = 0;
+    const bool a = measure(Rig().rover, im, q.data(), &sigma_right, &error_right);
+    const bool b = measure(shorter, im, q.data(), &sigma_wrong, &error_wrong);
+    if (!a || !b) continue;
+    ++both;
+    EXPECT_LT(std::abs(error_right), 3 * sigma_right) << "frame " << k;
+    EXPECT_GT(sigma_wrong, 3 * sigma_right) << "frame " << k;
+    EXPECT_LT(std::abs(error_wrong), 3 * sigma_wrong) << "frame " << k;
+  }
+  EXPECT_GE(both, 3);
+}
+
 // Once a wheel's flow tracks it, its marker is searched for only where its predicted angle can
 // put it (a bright patch on the seen arc while the marker is predicted behind the wheel is not
 // it); before that (start-up, a wheel lost), everywhere on the seen arc, whatever the
