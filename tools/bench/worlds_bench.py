@@ -58,7 +58,7 @@ def run(cmd, log):
 
 def world(args, seed):
     log = os.path.join(args.work, f"world_{seed}")
-    est = log + "_estimate"
+    est = log + "_estimate" + (f"_smooth_{args.smooth}" if args.smooth else "")
     if not os.path.exists(os.path.join(log, "truth", "world.txt")):
         subprocess.run(["rm", "-rf", log, est])
         run([args.optikin, "synth", "--preset", args.preset, "--duration", str(args.duration),
@@ -76,6 +76,8 @@ def world(args, seed):
     if not os.path.exists(os.path.join(est, "truth_summary.json")):
         subprocess.run(["rm", "-rf", est])
         cmd = [args.optikin, "estimate", log, "--method", "both", "--out", est]
+        if args.smooth:
+            cmd += ["--smooth", args.smooth]
         if args.estimate_response:
             cmd += ["--camera", cam]
         run(cmd, log + (".est_noresponse.txt" if args.estimate_response else ".est.txt"))
@@ -112,6 +114,8 @@ def main():
     p.add_argument("--threads", type=int, default=os.cpu_count() or 2)
     p.add_argument("--work", default="/tmp/optikin_worlds")
     p.add_argument("--json", help="write every figure here")
+    p.add_argument("--smooth", choices=["none", "wheels", "all"],
+                   help="the joint method's offline smoothing (default: optikin estimate's)")
     p.add_argument("--estimate-response", action="store_true",
                    help="estimate with each world's camera file less its response key "
                         "(optikin estimates the response from the frames)")
