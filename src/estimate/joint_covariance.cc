@@ -12,6 +12,19 @@
 
 namespace optikin::estimate {
 
+Eigen::MatrixXd SqrtInformation(const Eigen::MatrixXd& P) {
+  Eigen::MatrixXd S = 0.5 * (P + P.transpose());
+  for (int attempt = 0; attempt < 4; ++attempt) {
+    Eigen::LLT<Eigen::MatrixXd> llt(S);
+    if (llt.info() == Eigen::Success) {
+      const Eigen::MatrixXd U = llt.matrixL();
+      return U.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(P.rows(), P.cols()));
+    }
+    S.diagonal().array() += 1e-12 * std::pow(100.0, attempt) + 1e-14;
+  }
+  return Eigen::MatrixXd::Identity(P.rows(), P.cols()) * 1e6;
+}
+
 bool StateCovariance(ceres::Problem* problem, const StateCovarianceInput& in,
                      StateCovarianceResult* out) {
   // Covariance of x, the marginal over x_prev: the inverse of J^T J of the whitened (and

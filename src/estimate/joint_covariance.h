@@ -26,6 +26,10 @@ struct StateCovarianceResult {
   double factor_points = 1, factor_flow = 1;
 };
 
+// L with L^T L = P^-1 (P = U U^T, L = U^-1): the whitening of a Gaussian prior of covariance P,
+// with a tiny ridge if P is not numerically positive.
+Eigen::MatrixXd SqrtInformation(const Eigen::MatrixXd& P);
+
 // False when neither way gives a finite covariance.
 bool StateCovariance(ceres::Problem* problem, const StateCovarianceInput& in,
                      StateCovarianceResult* out);

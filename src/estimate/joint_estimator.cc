@@ -35,20 +35,6 @@ constexpr double kTagOutlierSigmas = 4;
 
 enum class Kind { kAngle, kLength, kWheel };
 
-// L with L^T L = P^-1 (P = U U^T, L = U^-1); a tiny ridge if P is not numerically positive.
-Eigen::MatrixXd SqrtInformation(const Eigen::MatrixXd& P) {
-  Eigen::MatrixXd S = 0.5 * (P + P.transpose());
-  for (int attempt = 0; attempt < 4; ++attempt) {
-    Eigen::LLT<Eigen::MatrixXd> llt(S);
-    if (llt.info() == Eigen::Success) {
-      const Eigen::MatrixXd U = llt.matrixL();
-      return U.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(P.rows(), P.cols()));
-    }
-    S.diagonal().array() += 1e-12 * std::pow(100.0, attempt) + 1e-14;
-  }
-  return Eigen::MatrixXd::Identity(P.rows(), P.cols()) * 1e6;
-}
-
 }  // namespace
 
 struct JointEstimator::Impl {
@@ -560,23 +546,16 @@ struct JointEstimator::Impl {
       }
     }
     if (!start) {
-      double before = 0, after = 0;
-      // Over the wheels whose speed was known before as well: one whose speed was not (0, a
-      // start) would make the rover seem to accelerate (world 18 of the randomised worlds: a
-      // carried wheel's speed doubled, 0.31 rad off two frames on with a sd of 0.04).
+      // Over the wheels whose speed was known before as well (AccelerationRatio).
+      std::vector<bool> measured(std::size_t(n), false);
+      for (std::size_t i = 0; i < std::size_t(n); ++i)
+        measured[i] =
+            kind[i] == Kind::kWheel && out.observed[i] && prev.observed[i] && known_before[i];
+      const double ratio = AccelerationRatio(measured, velocity_before, velocity);
       for (int s = 0; s < n; ++s)
-        if (kind[std::size_t(s)] == Kind::kWheel && out.observed[std::size_t(s)] &&
-            prev.observed[std::size_t(s)] && known_before[std::size_t(s)]) {
-          before += velocity_before[s];
-          after += velocity[s];
-        }
-      if (std::abs(before) > 0.1) {
-        const double ratio = std::clamp(after / before, 0.5, 2.0);
-        for (int s = 0; s < n; ++s)
-          if (kind[std::size_t(s)] == Kind::kWheel && !out.observed[std::size_t(s)] &&
-              velocity_known[std::size_t(s)])
-            velocity[s] = std::clamp(velocity[s] * ratio, -MaxRate(s), MaxRate(s));
-      }
+        if (ratio != 1 && kind[std::size_t(s)] == Kind::kWheel && !out.observed[std::size_t(s)] &&
+            velocity_known[std::size_t(s)])
+          velocity[s] = std::clamp(velocity[s] * ratio, -MaxRate(s), MaxRate(s));
     }
     prev = out;
     have_prev = true;

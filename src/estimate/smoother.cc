@@ -94,12 +94,16 @@ void SmoothBackward(const std::vector<int>& states, std::vector<SmootherFrame>* 
   std::vector<Eigen::VectorXd> xs(count);
   std::vector<Eigen::MatrixXd> ps(count);
   std::vector<bool> smoothed(count, false);  // a later frame of its chain set it
+  bool checked = false;                      // `states` lie within the state vector
   for (std::size_t i = count; i-- > 1;) {
     const SmootherFrame& f = (*frames)[i];
     if (!Tied((*frames)[i - 1], f)) continue;
-    for (const int s : states)
-      if (s < 0 || s >= f.estimate.state.size())
-        throw UsageError("smoother: state " + std::to_string(s) + " beyond the state vector");
+    if (!checked) {  // (every tied frame's state has the same size)
+      for (const int s : states)
+        if (s < 0 || s >= f.estimate.state.size())
+          throw UsageError("smoother: state " + std::to_string(s) + " beyond the state vector");
+      checked = true;
+    }
     if (!smoothed[i]) {  // the end of a chain: its own estimate
       xs[i] = Rows(f.estimate.state, states);
       ps[i] = Block(f.estimate.covariance, states);

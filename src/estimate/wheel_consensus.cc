@@ -101,6 +101,17 @@ std::map<int, double> ConsensusRotations(const kinematics::RoverModel& rover,
   return out;
 }
 
+double AccelerationRatio(const std::vector<bool>& measured, const Eigen::VectorXd& before,
+                         const Eigen::VectorXd& after) {
+  double sum_before = 0, sum_after = 0;
+  for (std::size_t i = 0; i < measured.size(); ++i)
+    if (measured[i]) {
+      sum_before += before[Eigen::Index(i)];
+      sum_after += after[Eigen::Index(i)];
+    }
+  return std::abs(sum_before) > 0.1 ? std::clamp(sum_after / sum_before, 0.5, 2.0) : 1.0;
+}
+
 std::map<int, std::pair<bool, bool>> ConsensusVerdicts(const kinematics::RoverModel& rover,
                                                        const std::map<int, double>& implied,
                                                        const std::map<int, double>& others,

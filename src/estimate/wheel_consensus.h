@@ -34,6 +34,16 @@ std::map<int, double> ConsensusRotations(const kinematics::RoverModel& rover,
                                          const KinematicsJacobian& at_guess,
                                          const std::map<int, double>& implied);
 
+// The rover's acceleration over a frame as its wheels show it: the sum of the speeds `after`
+// over that `before` of the states `measured` marks (wheels whose speed was measured in both
+// frames), within 0.5-2; 1 when they were nearly still (under 0.1 rad/s together). The wheels
+// carried by the prediction follow it: they roll on the same ground, and steering changes their
+// ratios slowly. A wheel whose speed was not known before (0, a start) would make the rover seem
+// to accelerate (world 18 of the randomised worlds: a carried wheel's speed doubled, 0.31 rad
+// off two frames on with a sd of 0.04).
+double AccelerationRatio(const std::vector<bool>& measured, const Eigen::VectorXd& before,
+                         const Eigen::VectorXd& after);
+
 // Per wheel joint of `implied`: whether its rotation agrees with the one the others imply
 // (`others`: within `period_share` of the tread's pattern, a grouser spacing, and at least
 // `min_gate` [rad]) and whether it is against them (a whole number of spacings off, within a
