@@ -12,7 +12,7 @@ target_link_libraries(optikin_camera PUBLIC optikin_core Ceres::ceres)
 optikin_target_defaults(optikin_camera)
 
 # kinematics: the rover model as a kinematic tree and forward kinematics (templated for Jets).
-add_library(optikin_kinematics STATIC kinematics/rover_model.cc)
+add_library(optikin_kinematics STATIC kinematics/rover_model.cc kinematics/tag_family.cc)
 target_link_libraries(optikin_kinematics PUBLIC optikin_core)
 optikin_target_defaults(optikin_kinematics)
 
@@ -41,12 +41,12 @@ target_link_libraries(optikin_io PUBLIC optikin_camera optikin_kinematics
                                          PkgConfig::LIBDEFLATE)
 optikin_target_defaults(optikin_io)
 
-# sim: the synthetic world (renderer, trajectories). libapriltag for the tag family's bit
-# patterns only.
+# sim: the synthetic world (renderer, trajectories). The tags' printed cells come from
+# libapriltag through measure (measure/tag_cells.h).
 add_library(optikin_sim STATIC sim/culling.cc sim/renderer.cc sim/scene.cc sim/sensor.cc
   sim/random_world.cc sim/shading.cc sim/synth.cc sim/texture.cc sim/trajectory.cc)
 target_link_libraries(optikin_sim PUBLIC optikin_camera optikin_kinematics optikin_io optikin_measure
-                                  PRIVATE apriltag::apriltag apriltag::apriltag-utils Threads::Threads)
+                                  PRIVATE Threads::Threads)
 optikin_target_defaults(optikin_sim)
 
 # measure: the image layer (AprilTags, colour and correction markers, wheel flow) as bearings
@@ -54,7 +54,7 @@ optikin_target_defaults(optikin_sim)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc video)
 add_library(optikin_measure STATIC
   measure/colour_markers.cc measure/components.cc measure/correction_markers.cc
-  measure/good_features.cc measure/grid_map.cc measure/measurer.cc measure/model_points.cc
+  measure/apriltag_families.cc measure/good_features.cc measure/grid_map.cc measure/measurer.cc measure/model_points.cc
   measure/morphology.cc measure/occlusion.cc measure/response_estimate.cc
   measure/tag_edges.cc measure/tags.cc measure/tread.cc measure/wheel_flow.cc)
 target_link_libraries(optikin_measure PUBLIC optikin_camera optikin_kinematics

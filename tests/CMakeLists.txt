@@ -47,6 +47,7 @@ optikin_add_test(optikin_measure_test measure/tags_test.cc measure/colour_marker
   measure/components_test.cc measure/morphology_test.cc measure/grid_map_test.cc
   measure/views_test.cc measure/occlusion_test.cc measure/tag_edges_test.cc
   measure/good_features_test.cc measure/tread_test.cc measure/response_estimate_test.cc
+  measure/tag_families_test.cc
   LIBS ${OpenCV_LIBS} apriltag::apriltag apriltag::apriltag-utils)
 # (all but the first five test the kinds' own headers, in src/measure/)
 target_include_directories(optikin_measure_test PRIVATE ${PROJECT_SOURCE_DIR}/src)

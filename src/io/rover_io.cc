@@ -5,6 +5,7 @@
 
 #include "optikin/core/error.h"
 #include "optikin/io/camera_io.h"
+#include "optikin/kinematics/tag_family.h"
 #include "text.h"
 #include "yaml_util.h"
 
@@ -115,10 +116,12 @@ kinematics::Link ReadLink(const YamlCtx& ctx, const YAML::Node& n, const std::st
     OnlyKeys(ctx, t, at, {"family", "id", "size", "pose"});
     kinematics::AprilTagMarker tag;
     if (t["family"]) tag.family = AsString(ctx, t["family"], at + ".family");
-    if (tag.family != "tag36h11")
+    const kinematics::TagFamilyLayout* family = kinematics::FindTagFamily(tag.family);
+    if (!family)
       throw InputError(ctx.file, At(at + ".family", t["family"]),
-                       "only the tag36h11 family is supported");
-    tag.id = AsInt(ctx, Require(ctx, t, at, {"id"}), at + ".id", 0, 586);
+                       "unknown tag family '" + tag.family + "': expected one of libapriltag's " +
+                           kinematics::TagFamilyNames());
+    tag.id = AsInt(ctx, Require(ctx, t, at, {"id"}), at + ".id", 0, family->num_codes - 1);
     tag.size = AsPositive(ctx, Require(ctx, t, at, {"size"}), at + ".size");
     if (t["pose"]) tag.link_from_tag = AsPose(ctx, t["pose"], at + ".pose");
     link.tags.push_back(tag);

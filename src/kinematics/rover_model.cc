@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
+
+#include "optikin/kinematics/tag_family.h"
 
 namespace optikin::kinematics {
 
@@ -59,6 +62,23 @@ std::string RoverModel::Finalize() {
       if (!(std::abs(n - 1.0) < 1e-9)) return who + ": the axis must be a unit vector";
       if (!(jt.lower <= jt.upper)) return who + ": lower limit above the upper limit";
       if (!std::isfinite(jt.zero_offset)) return who + ": zero_offset must be finite";
+    }
+  }
+  // Tags: a family libapriltag decodes, an id it has, and each id once on the rover (a
+  // measurement names its tag by id alone; two tags of one id could not be told apart).
+  std::map<int, std::string> link_of_tag_id;
+  for (const Link& link : links) {
+    for (const AprilTagMarker& t : link.tags) {
+      const std::string who = "link `" + link.name + "`: tag " + std::to_string(t.id);
+      const TagFamilyLayout* f = FindTagFamily(t.family);
+      if (!f) return who + ": unknown family `" + t.family + "` (known: " + TagFamilyNames() + ")";
+      if (t.id < 0 || t.id >= f->num_codes)
+        return who + ": " + t.family + " has ids 0 to " + std::to_string(f->num_codes - 1);
+      if (!(t.size > 0) || !std::isfinite(t.size)) return who + ": size must be positive";
+      const auto [it, added] = link_of_tag_id.emplace(t.id, link.name);
+      if (!added)
+        return who + ": the id is used twice (also on link `" + it->second +
+               "`); tag ids must be unique across the rover, whatever their family";
     }
   }
   for (std::size_t i = 1; i < links.size(); ++i)

@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "common.h"
+#include "optikin/kinematics/tag_family.h"
 
 namespace optikin::measure {
 
@@ -16,7 +17,8 @@ std::vector<Occluder> Occluders(const kinematics::RoverModel& rover,
   for (std::size_t l = 0; l < rover.links.size(); ++l) {
     const Rigid3d cam_from_link = CamFromLink(rover, poses, int(l));
     for (const auto& t : rover.links[l].tags) {
-      const double h = 0.625 * t.size;  // 10 cells of size / 8
+      const kinematics::TagFamilyLayout* f = kinematics::FindTagFamily(t.family);
+      const double h = 0.5 * (f ? kinematics::TagPrintedSize(*f, t.size) : 1.25 * t.size);
       out.push_back({(cam_from_link * t.link_from_tag).Inverse(), Vec3d(h, h, 0), int(l), true});
     }
     for (const auto& b : rover.links[l].boxes)

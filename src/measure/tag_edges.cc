@@ -125,7 +125,8 @@ bool FitTag(const cv::Mat& patch, const apriltag_family_t& family, int id,
   std::array<Vec2d, 4> c = pred;
   double perimeter = 0;
   for (int k = 0; k < 4; ++k) perimeter += (c[std::size_t((k + 1) % 4)] - c[std::size_t(k)]).norm();
-  const double cell = perimeter / 32;  // the black square is 8 cells wide
+  const int wb = family.width_at_border;
+  const double cell = perimeter / (4 * wb);
   // Searched within ~a cell of the prediction first, then within 1.5 px of the last fit until
   // the corners stop moving; 80% of each edge must be found in the end.
   constexpr int kMaxPasses = 5;
@@ -140,7 +141,8 @@ bool FitTag(const cv::Mat& patch, const apriltag_family_t& family, int id,
       const Vec2d& b = c[std::size_t((e + 1) % 4)];
       Vec2d n(b.y() - a.y(), a.x() - b.x());
       n.normalize();
-      if (n.dot(0.5 * (a + b) - centre) < 0) n = -n;
+      // Towards the border's white: outwards, or inwards for a reversed border.
+      if ((n.dot(0.5 * (a + b) - centre) < 0) != family.reversed_border) n = -n;
       if (!FitEdge(patch, a, b, n, range, kMinStep, min_found, &lines[std::size_t(e)]))
         return false;
     }
@@ -160,14 +162,15 @@ bool FitTag(const cv::Mat& patch, const apriltag_family_t& family, int id,
     return SampleBilinear(patch, p[0], p[1]);
   };
   double white = 0, black = 0;
-  BorderLevels(sample, &white, &black);
+  BorderLevels(sample, wb, family.reversed_border, &white, &black);
   if (!(white >= 0 && black >= 0 && white - black > 2 * kMinStep)) return false;
   const double threshold = 0.5 * (white + black);
   std::uint64_t code = 0;
-  const int wb = family.width_at_border;
   for (std::uint32_t i = 0; i < family.nbits; ++i) {
-    const double tx = 2 * ((family.bit_x[i] + 0.5) / wb - 0.5);
-    const double ty = 2 * ((family.bit_y[i] + 0.5) / wb - 0.5);
+    // (Cells outside the border square, as the standard families have, at negative indices
+    // stored in unsigned fields: libapriltag reads them as int too.)
+    const double tx = 2 * ((double(std::int32_t(family.bit_x[i])) + 0.5) / wb - 0.5);
+    const double ty = 2 * ((double(std::int32_t(family.bit_y[i])) + 0.5) / wb - 0.5);
     const double val = sample(tx, ty);
     if (val < 0) return false;
     code = (code << 1) | std::uint64_t(val > threshold);

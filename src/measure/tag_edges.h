@@ -7,6 +7,7 @@
 
 #include <apriltag/apriltag.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -44,34 +45,42 @@ bool FitEdge(const cv::Mat& im, const Vec2d& a, const Vec2d& b, const Vec2d& out
 // Where two lines cross; false when they are within ~6 degrees of parallel.
 bool Intersect(const EdgeLine& l1, const EdgeLine& l2, Vec2d* x);
 
-// Mean grey level of the white border and of the black square along the tag's edges, from
-// `sample(tx, ty)` at tag coordinates ([-1, 1] the black square; negative: outside the view):
-// the black border cells sit at ±0.875, the white border at ±1.125. -1 when none sampled.
+// Mean grey level of the white and of the black cells along a tag's border square, from
+// `sample(tx, ty)` at tag coordinates ([-1, 1] the border square of `width_at_border` cells;
+// negative: outside the view): the ring of cells just inside the square (black in a classic
+// family, white when `reversed_border`) and the ring just outside it (the other colour), at
+// ±(1 ∓ 1 / width_at_border). -1 when none sampled.
 template <typename F>
-void BorderLevels(F&& sample, double* white, double* black) {
-  double sw = 0, sb = 0;
-  int nw = 0, nb = 0;
-  for (double s = -0.75; s <= 0.76; s += 0.25) {
+void BorderLevels(F&& sample, int width_at_border, bool reversed_border, double* white,
+                  double* black) {
+  double s_in = 0, s_out = 0;
+  int n_in = 0, n_out = 0;
+  const double cell = 2.0 / double(std::max(width_at_border, 3));
+  const double along = 1 - cell;  // within the square's corner cells
+  for (int i = 0; i <= 6; ++i) {
+    const double s = -along + (2 * along) * i / 6.0;
     for (const double side : {-1.0, 1.0}) {
-      for (const double r : {0.875, 1.125}) {
+      for (const double r : {1 - 0.5 * cell, 1 + 0.5 * cell}) {
         for (const double val : {sample(s, side * r), sample(side * r, s)}) {
           if (val < 0) continue;
-          (r < 1 ? sb : sw) += val;
-          ++(r < 1 ? nb : nw);
+          (r < 1 ? s_in : s_out) += val;
+          ++(r < 1 ? n_in : n_out);
         }
       }
     }
   }
-  *white = nw ? sw / nw : -1;
-  *black = nb ? sb / nb : -1;
+  const double in = n_in ? s_in / n_in : -1, out = n_out ? s_out / n_out : -1;
+  *white = reversed_border ? in : out;
+  *black = reversed_border ? out : in;
 }
 
 // A tracked tag's corners in its view `patch` (linear grey, pixel centres at integers) from the
-// predicted ones: the four edges searched within ~a cell of their predicted lines and fitted,
+// predicted ones (its border square's, kinematics/tag_family.h; a reversed border's edges are
+// white inside): the four edges searched within ~a cell of their predicted lines and fitted,
 // then again within 1.5 px of the fitted lines until the corners settle; the corners are the
 // lines' intersections. The tag's bits, read through those corners against the middle of the
 // border's two levels, must be code `id` of `family` within one bit (the detector's rule here).
-// `contrast`: white border minus black square, linear, in [0, 1].
+// `contrast`: the border's white minus its black, linear, in [0, 1].
 bool FitTag(const cv::Mat& patch, const apriltag_family_t& family, int id,
             const std::array<Vec2d, 4>& pred, std::array<Vec2d, 4>* q, double* contrast);
 

@@ -1,10 +1,9 @@
 #include "tags.h"
 
-#include <apriltag/tag36h11.h>
-
 #include <algorithm>
 #include <opencv2/imgproc.hpp>
 
+#include "apriltag_families.h"
 #include "grid_map.h"
 #include "optikin/core/error.h"
 #include "optikin/measure/tag_noise.h"
@@ -21,32 +20,39 @@ constexpr double kFitViewMargin = 0.15;  // a tracked tag's view for FitTag
 TagMeasurer::TagMeasurer(const kinematics::RoverModel& rover, const camera::Camera& cam,
                          const TagOptions& options, const Linearizer& lin)
     : rover_(rover), cam_(cam), opt_(options), lin_(lin) {
-  for (std::size_t l = 0; l < rover_.links.size(); ++l) {
-    for (const auto& t : rover_.links[l].tags) {
-      if (t.family != "tag36h11")
-        throw UnsupportedError("rover '" + rover_.name + "', link '" + rover_.links[l].name +
-                               "': tag family '" + t.family + "' (supported: tag36h11)");
-      tag_by_id_[t.id] = tags_.size();
-      tags_.push_back({int(l), t.id, t.size, t.link_from_tag});
-    }
-  }
-  family_ = tag36h11_create();
   detector_ = apriltag_detector_create();
-  apriltag_detector_add_family(detector_, family_);
   detector_->quad_decimate = float(std::max(1, opt_.full_frame_decimate));
   detector_->nthreads = 1;
   detector_->refine_edges = 1;
   local_ = apriltag_detector_create();
-  apriltag_detector_add_family(local_, family_);
   local_->quad_decimate = float(std::max(1.0, opt_.view_decimate));
   local_->nthreads = 1;
   local_->refine_edges = 1;
+  for (std::size_t l = 0; l < rover_.links.size(); ++l) {
+    for (const auto& t : rover_.links[l].tags) {
+      const kinematics::TagFamilyLayout* layout = kinematics::FindTagFamily(t.family);
+      if (!families_.count(t.family)) {
+        apriltag_family_t* f = layout ? CreateApriltagFamily(t.family) : nullptr;
+        if (!f)
+          throw UnsupportedError("rover '" + rover_.name + "', link '" + rover_.links[l].name +
+                                 "': tag family '" + t.family +
+                                 "' (supported: " + kinematics::TagFamilyNames() + ")");
+        families_[t.family] = f;
+        // One bit corrected, as the decode below accepts (libapriltag's default of 2 builds a
+        // table of every code within 2 bits: ~30 s and ~1 GB for tagStandard52h13).
+        apriltag_detector_add_family_bits(detector_, f, 1);
+        apriltag_detector_add_family_bits(local_, f, 1);
+      }
+      tag_by_id_[t.id] = tags_.size();
+      tags_.push_back({int(l), t.id, t.size, t.link_from_tag, layout, families_.at(t.family)});
+    }
+  }
 }
 
 TagMeasurer::~TagMeasurer() {
   apriltag_detector_destroy(detector_);
   apriltag_detector_destroy(local_);
-  tag36h11_destroy(family_);
+  for (auto& [name, f] : families_) DestroyApriltagFamily(f);
 }
 
 // Edge noise averages down along the edge; a floor for what the fit cannot resolve.
@@ -89,7 +95,7 @@ void TagMeasurer::DetectFullFrame(const cv::Mat& rgb, FrameMeasurements* fm, boo
       apriltag_detection_t* d;
       zarray_get(found, i, &d);
       const auto it = tag_by_id_.find(d->id);
-      if (it == tag_by_id_.end() || d->hamming > 1) {
+      if (it == tag_by_id_.end() || d->hamming > 1 || d->family != tags_[it->second].family) {
         ++fm->tags_rejected;
         continue;
       }
@@ -137,7 +143,7 @@ bool TagMeasurer::Emit(const TagInfo& t, const VirtualView& v, double up,
   // Noise in the fisheye's pixels (the view's divided by `up`), then in the view's.
   const double sigma = CornerSigma(contrast, (q[0] - q[1]).norm() / up, floor_px);
   // Each edge's own: wider where the cells across it are narrow (an oblique tag).
-  const std::array<double, 4> cells = CellsAcrossEdges(q);
+  const std::array<double, 4> cells = CellsAcrossEdges(q, t.layout->width_at_border);
   std::array<double, 4> edge_sigma;
   for (std::size_t j = 0; j < 4; ++j)
     edge_sigma[j] =
@@ -189,9 +195,11 @@ void TagMeasurer::Track(const cv::Mat& rgb, const std::vector<Rigid3d>& poses,
     if (!in) continue;
     // The view: centred on the tag, at the fisheye's native resolution there.
     VirtualView v = ViewTowards(cam_, centre);
-    double half = 0;  // half-extent of the tag's outer (white) border in the view's plane
+    // half-extent of the printed tag (a classic family's white border) in the view's plane
+    const double printed = kinematics::TagPrintedSize(*t.layout, t.size);
+    double half = 0;
     bool in_front = true;
-    for (const Vec3d& c : TagCorners(t.size * 10.0 / 8.0)) {
+    for (const Vec3d& c : TagCorners(printed)) {
       const Vec3d p = v.R.transpose() * (cam_from_tag * c);
       in_front = in_front && p.z() > 0;
       if (in_front) half = std::max({half, std::abs(p.x() / p.z()), std::abs(p.y() / p.z())});
@@ -205,7 +213,7 @@ void TagMeasurer::Track(const cv::Mat& rgb, const std::vector<Rigid3d>& poses,
     {
       std::array<Vec2d, 4> pred_native;
       for (int k = 0; k < 4; ++k) pred_native[std::size_t(k)] = v.Pixel(pred[std::size_t(k)]);
-      const std::array<double, 4> cells = CellsAcrossEdges(pred_native);
+      const std::array<double, 4> cells = CellsAcrossEdges(pred_native, t.layout->width_at_border);
       const double narrowest = *std::min_element(cells.begin(), cells.end());
       if (narrowest > 0 && narrowest < opt_.view_min_cell_px)
         up = std::min(opt_.view_max_upsample, opt_.view_min_cell_px / narrowest);
@@ -226,7 +234,7 @@ void TagMeasurer::Track(const cv::Mat& rgb, const std::vector<Rigid3d>& poses,
       patch = Resample(rgb, map, lin_.lut8.data());
       if (!blank) return;
       std::vector<cv::Point> outline;
-      for (const Vec3d& c : TagCorners(t.size * 10.0 / 8.0)) {
+      for (const Vec3d& c : TagCorners(printed)) {
         const Vec2d px = v.Pixel(cam_from_tag * c);
         outline.emplace_back(int(std::lround(px.x())), int(std::lround(px.y())));
       }
@@ -245,7 +253,7 @@ void TagMeasurer::Track(const cv::Mat& rgb, const std::vector<Rigid3d>& poses,
       for (int k = 0; k < 4; ++k) pred_view[std::size_t(k)] = v.Pixel(pred[std::size_t(k)]);
       std::array<Vec2d, 4> q;
       double contrast = 0;
-      if (FitTag(patch, *family_, t.id, pred_view, &q, &contrast)) {
+      if (FitTag(patch, *t.family, t.id, pred_view, &q, &contrast)) {
         if (!Emit(t, v, up, pred, q, contrast, opt_.sigma_floor_px, opt_.edge_ends_corr,
                   opt_.edge_common_sigma_px, fm))
           ++fm->tags_rejected;
@@ -261,11 +269,11 @@ void TagMeasurer::Track(const cv::Mat& rgb, const std::vector<Rigid3d>& poses,
     for (int i = 0; i < zarray_size(found); ++i) {
       apriltag_detection_t* d;
       zarray_get(found, i, &d);
-      if (d->id != t.id || d->hamming > 1) {
+      if (d->id != t.id || d->hamming > 1 || d->family != t.family) {
         ++fm->tags_rejected;
         continue;
       }
-      // Contrast (linear) between the white border and the black square, along the edges.
+      // Contrast (linear) between the border's white and black cells, along the edges.
       matd_t* H = d->H;
       auto sample = [&](double tx, double ty) {  // tag coordinates in [-1, 1] at the black edge
         const double X = MATD_EL(H, 0, 0) * tx + MATD_EL(H, 0, 1) * ty + MATD_EL(H, 0, 2);
@@ -276,7 +284,7 @@ void TagMeasurer::Track(const cv::Mat& rgb, const std::vector<Rigid3d>& poses,
         return double(patch.at<std::uint8_t>(py, px));
       };
       double white = 0, black = 0;
-      BorderLevels(sample, &white, &black);
+      BorderLevels(sample, t.layout->width_at_border, t.layout->reversed_border, &white, &black);
       std::array<Vec2d, 4> q;
       for (int k = 0; k < 4; ++k) q[std::size_t(k)] = Vec2d(d->p[k][0] - 0.5, d->p[k][1] - 0.5);
       const double contrast = white >= 0 && black >= 0 ? (white - black) / 255.0 : 0.0;
@@ -297,13 +305,14 @@ bool TagCornerCovariance(const std::array<Vec2d, 4>& q, double sigma_px, double 
                              common_sigma_px, cov_px);
 }
 
-std::array<double, 4> CellsAcrossEdges(const std::array<Vec2d, 4>& q) {
+std::array<double, 4> CellsAcrossEdges(const std::array<Vec2d, 4>& q, int width_at_border) {
   std::array<double, 4> out{};
   for (std::size_t j = 0; j < 4; ++j) {
     const Vec2d a = q[j], d = q[(j + 1) % 4] - a;
     const Vec2d across = 0.5 * (q[(j + 2) % 4] + q[(j + 3) % 4]) - a;
     const double len = d.norm();
-    out[j] = len > 0 ? std::abs(d.x() * across.y() - d.y() * across.x()) / len / 8 : 0;
+    out[j] =
+        len > 0 ? std::abs(d.x() * across.y() - d.y() * across.x()) / len / width_at_border : 0;
   }
   return out;
 }

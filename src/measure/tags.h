@@ -8,9 +8,11 @@
 
 #include <map>
 #include <opencv2/core.hpp>
+#include <string>
 #include <vector>
 
 #include "common.h"
+#include "optikin/kinematics/tag_family.h"
 #include "optikin/measure/measurement.h"
 #include "optikin/measure/options.h"
 #include "views.h"
@@ -19,8 +21,8 @@ namespace optikin::measure {
 
 class TagMeasurer {
  public:
-  // Throws UnsupportedError for a tag of a family other than tag36h11. `rover`, `cam` and
-  // `lin` must outlive it.
+  // Throws UnsupportedError for a tag of a family libapriltag does not have (the rover model
+  // refuses those first). `rover`, `cam` and `lin` must outlive it.
   TagMeasurer(const kinematics::RoverModel& rover, const camera::Camera& cam,
               const TagOptions& options, const Linearizer& lin);
   ~TagMeasurer();
@@ -41,6 +43,8 @@ class TagMeasurer {
     int id = -1;
     double size = 0;
     kinematics::Rigid3d link_from_tag;
+    const kinematics::TagFamilyLayout* layout = nullptr;
+    apriltag_family_t* family = nullptr;  // owned by families_
   };
   // Corner noise in view pixels from the detection's contrast and size.
   static double CornerSigma(double contrast, double edge_px, double floor_px);
@@ -59,10 +63,10 @@ class TagMeasurer {
   const Linearizer& lin_;
   std::vector<TagInfo> tags_;
   std::map<int, std::size_t> tag_by_id_;
-  apriltag_family_t* family_ = nullptr;
-  apriltag_detector_t* detector_ = nullptr;  // full frame
-  apriltag_detector_t* local_ = nullptr;     // rectified views
-  cv::Mat grey_lin_, grey_up_;               // full-frame detection's buffers
+  std::map<std::string, apriltag_family_t*> families_;  // by name, the rover's families
+  apriltag_detector_t* detector_ = nullptr;             // full frame
+  apriltag_detector_t* local_ = nullptr;                // rectified views
+  cv::Mat grey_lin_, grey_up_;                          // full-frame detection's buffers
 };
 
 }  // namespace optikin::measure

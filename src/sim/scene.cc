@@ -1,21 +1,21 @@
 #include "scene.h"
 
-#include <apriltag/apriltag.h>
-#include <apriltag/tag36h11.h>
-
 #include <algorithm>
 #include <stdexcept>
 #include <string>
+#include <utility>
+
+#include "optikin/kinematics/tag_family.h"
+#include "optikin/measure/tag_cells.h"
 
 namespace optikin::sim {
 
 Scene Scene::Build(const kinematics::RoverModel& rover, std::uint64_t seed) {
   Scene s;
   std::vector<Prim>& prims = s.prims;
-  std::vector<std::array<std::uint8_t, 100>>& tag_bits = s.tag_bits;
+  std::vector<TagCells>& tag_bits = s.tag_bits;
   std::vector<SceneWheel>& wheels = s.wheels;
   s.tread = Texture::Noise(128, seed * 31 + 3, 4, 0.55);
-  apriltag_family_t* fam = tag36h11_create();
   for (std::size_t l = 0; l < rover.links.size(); ++l) {
     const kinematics::Link& link = rover.links[l];
     for (const auto& b : link.boxes) {
@@ -29,25 +29,20 @@ Scene Scene::Build(const kinematics::RoverModel& rover, std::uint64_t seed) {
       prims.push_back(p);
     }
     for (const auto& t : link.tags) {
-      if (t.id < 0 || t.id >= int(fam->ncodes)) {
-        tag36h11_destroy(fam);
-        throw std::invalid_argument("tag id " + std::to_string(t.id) + " is not in tag36h11");
-      }
-      image_u8_t* im = apriltag_to_image(fam, t.id);
-      std::array<std::uint8_t, 100> bits{};
-      for (int y = 0; y < 10; ++y)
-        for (int x = 0; x < 10; ++x)
-          bits[std::size_t(y * 10 + x)] = im->buf[y * im->stride + x] > 127 ? 1 : 0;
-      image_u8_destroy(im);
+      Scene::TagCells tc;
+      tc.cells = measure::TagCells(t.family, t.id, &tc.width);
+      const kinematics::TagFamilyLayout* f = kinematics::FindTagFamily(t.family);
+      if (!f || f->total_width != tc.width)
+        throw std::invalid_argument("tag family '" + t.family + "': no layout of its width");
       Prim p;
       p.kind = Kind::kTag;
       p.link = int(l);
       p.link_from_prim = t.link_from_tag;
-      const double cell = t.size / 8.0;
-      p.half = Vec3d(5 * cell, cell, 0);
+      const double cell = t.size / double(f->width_at_border);
+      p.half = Vec3d(0.5 * tc.width * cell, cell, 0);
       p.tag = int(tag_bits.size());
-      p.bound_radius = 5 * cell * std::sqrt(2.0);
-      tag_bits.push_back(bits);
+      p.bound_radius = p.half[0] * std::sqrt(2.0);
+      tag_bits.push_back(std::move(tc));
       prims.push_back(p);
     }
     for (const auto& m : link.colour_markers) {
@@ -76,7 +71,6 @@ Scene Scene::Build(const kinematics::RoverModel& rover, std::uint64_t seed) {
       prims.push_back(p);
     }
   }
-  tag36h11_destroy(fam);
   for (Prim& p : prims) {
     p.cull.clear();
     if (p.kind != Kind::kBox) {

@@ -63,12 +63,17 @@ struct SceneWheel {
 // The rover's primitives, the tags' bit images, the wheels' treads.
 struct Scene {
   std::vector<Prim> prims;
-  std::vector<std::array<std::uint8_t, 100>> tag_bits;  // 10 x 10, row-major, 1 = white
+  // Each tag's printed cells (measure/tag_cells.h): row-major, 1 = white, width x width.
+  struct TagCells {
+    int width = 0;
+    std::vector<std::uint8_t> cells;
+  };
+  std::vector<TagCells> tag_bits;
   std::vector<SceneWheel> wheels;
   Texture tread;  // the wheels' tread texture
 
-  // From a rover file; the tread texture from `seed`. Throws std::invalid_argument for a tag id
-  // that tag36h11 does not have.
+  // From a rover file; the tread texture from `seed`. Throws std::invalid_argument for a tag of
+  // a family libapriltag does not have, or an id its family does not have.
   static Scene Build(const kinematics::RoverModel& rover, std::uint64_t seed);
 
   // `o` is the ray origin already in the primitive's frame (the camera centre's is computed once
@@ -136,11 +141,14 @@ inline bool Scene::IntersectLocal(const Prim& p, const Placed& pl, std::size_t i
       } else {
         if (std::abs(x) >= p.half[0] || std::abs(y) >= p.half[0]) return false;
         if constexpr (shade) {
-          const int col = int(
-              std::min<std::int64_t>(9, std::max<std::int64_t>(0, FloorInt(x / p.half[1] + 5))));
-          const int row = int(
-              std::min<std::int64_t>(9, std::max<std::int64_t>(0, FloorInt(5 - y / p.half[1]))));
-          const bool white = tag_bits[std::size_t(p.tag)][std::size_t(row * 10 + col)] != 0;
+          const TagCells& tc = tag_bits[std::size_t(p.tag)];
+          const std::int64_t w = tc.width;
+          const double h = 0.5 * double(w);
+          const int col = int(std::min<std::int64_t>(
+              w - 1, std::max<std::int64_t>(0, FloorInt(x / p.half[1] + h))));
+          const int row = int(std::min<std::int64_t>(
+              w - 1, std::max<std::int64_t>(0, FloorInt(h - y / p.half[1]))));
+          const bool white = tc.cells[std::size_t(row * w + col)] != 0;
           hit->albedo = white ? Vec3d::Constant(0.88) : Vec3d::Constant(0.04);
           feature = white ? 1 : 0;
         }

@@ -203,8 +203,14 @@ TEST(RoverFile, MalformedFilesNameTheProblem) {
   ExpectError(Replace(t, "ackermann: {source: front_steer, icr_y: -0.30, wheel_x: -0.30}",
                       "ackermann: {source: steering, icr_y: -0.30, wheel_x: -0.30}"),
               {"wheel_fl_steer", "unknown Ackermann source joint `steering`"});
-  ExpectError(Replace(t, "{id: 0, size: 0.06,", "{family: tag25h9, id: 0, size: 0.06,"),
-              {"tags[0].family", "tag36h11"});
+  ExpectError(Replace(t, "{id: 0, size: 0.06,", "{family: tag37h11, id: 0, size: 0.06,"),
+              {"tags[0].family", "unknown tag family 'tag37h11'", "tagStandard41h12"});
+  ExpectError(Replace(t, "{id: 0, size: 0.06,", "{family: tag25h9, id: 35, size: 0.06,"),
+              {"tags[0].id", "35"});
+  ExpectError(Replace(t, "{id: 3, size: 0.06,", "{id: 0, size: 0.06,"),
+              {"tag 0", "used twice", "front_axle"});
+  ExpectError(Replace(t, "{id: 3, size: 0.06,", "{family: tagStandard41h12, id: 0, size: 0.06,"),
+              {"tag 0", "used twice", "whatever their family"});
   ExpectError(Replace(t, "{id: 0, size: 0.06,", "{id: 0, size: -0.06,"),
               {"tags[0].size", "positive"});
   ExpectError(Replace(t, "axis: [0, 1, 0], limits: [-0.35, 0.35]}",

@@ -104,12 +104,25 @@ TEST(TagEdges, BorderLevelsAreTheWhiteBorderAndTheBlackSquare) {
   double white = 0, black = 0;
   BorderLevels(
       [](double tx, double ty) { return std::max(std::abs(tx), std::abs(ty)) > 1 ? 200.0 : 10.0; },
-      &white, &black);
+      8, false, &white, &black);
   EXPECT_EQ(white, 200);
   EXPECT_EQ(black, 10);
-  BorderLevels([](double, double) { return -1.0; }, &white, &black);  // nothing in the view
+  BorderLevels([](double, double) { return -1.0; }, 8, false, &white, &black);  // nothing seen
   EXPECT_EQ(white, -1);
   EXPECT_EQ(black, -1);
+}
+
+TEST(TagEdges, AReversedBordersWhiteIsInsideItsSquare) {
+  // tagStandard41h12: a white square of 5 cells in a black ring one cell wide, data beyond it
+  // (here white, which the levels must not read).
+  auto sample = [](double tx, double ty) {
+    const double r = std::max(std::abs(tx), std::abs(ty));
+    return r < 1 ? 220.0 : r < 1.4 ? 15.0 : 230.0;
+  };
+  double white = 0, black = 0;
+  BorderLevels(sample, 5, true, &white, &black);
+  EXPECT_EQ(white, 220);
+  EXPECT_EQ(black, 15);
 }
 
 }  // namespace

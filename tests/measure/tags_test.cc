@@ -234,6 +234,35 @@ TEST(Tags, FromZeroToEightyFiveDegreesOffAxisTrackedToATenthOfAPixel) {
   EXPECT_LT(rms, 0.15);
 }
 
+// Every family libapriltag decodes (kinematics/tag_family.h): drawn from its own bit patterns,
+// found in the full frame and tracked, its corners where the model puts them.
+class TagFamilyRing : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(TagFamilyRing, FromZeroToEightyFiveDegreesOffAxisDetectedAndTracked) {
+  const std::vector<double> angles = {0, 20, 40, 60, 70, 80, 85};
+  const RingErrors e = MeasureRing(testing_scenes::TagRing(angles, GetParam()));
+  EXPECT_EQ(e.tracked.size(), 4 * angles.size()) << "every corner of every tag tracked";
+  double s2 = 0, f2 = 0;
+  for (const auto& [id, err] : e.tracked) s2 += err * err;
+  for (const auto& [id, err] : e.full_frame) f2 += err * err;
+  const double rms = std::sqrt(s2 / double(std::max<std::size_t>(1, e.tracked.size())));
+  const double rms_full = std::sqrt(f2 / double(std::max<std::size_t>(1, e.full_frame.size())));
+  std::printf("%s 0-85 deg: tracked RMS %.3f px (%zu corners), full frame RMS %.3f px (%zu)\n",
+              GetParam(), rms, e.tracked.size(), rms_full, e.full_frame.size());
+  EXPECT_LT(rms, 0.15);
+  // The detector alone, in the whole image: every tag to 60 degrees off axis.
+  for (int i = 0; i < 4; ++i)
+    for (int k = 0; k < 4; ++k)
+      EXPECT_TRUE(e.full_frame.count(std::to_string(i) + ":" + std::to_string(k)))
+          << GetParam() << " tag " << i << " corner " << k << " not found in the full frame";
+  EXPECT_LT(rms_full, 0.5);
+}
+
+INSTANTIATE_TEST_SUITE_P(Libapriltag, TagFamilyRing,
+                         ::testing::Values("tag36h11", "tag36h10", "tag25h9", "tag16h5",
+                                           "tagStandard41h12", "tagStandard52h13", "tagCircle21h7",
+                                           "tagCircle49h12", "tagCustom48h12"));
+
 TEST(Tags, TagsOutOfViewFacingAwayOrHiddenAreNotReported) {
   // Tag 0 at 40 deg: in view. Tag 1 at 100 deg: beyond the 190 deg lens. Tag 2 faces away.
   // Tag 3 at 30 deg with a box between it and the camera.
@@ -349,7 +378,7 @@ TEST(Tags, ALinearCamerasCornersAreUnbiasedThroughItsOwnResponse) {
 TEST(TagNoise, AnObliqueTagsNarrowCellsWidenItsEdgesAcrossThem) {
   // 80 px wide, 16 px tall: cells 2 px across the long edges, 10 px across the short ones.
   const std::array<Vec2d, 4> q = {Vec2d(0, 16), Vec2d(80, 16), Vec2d(80, 0), Vec2d(0, 0)};
-  const std::array<double, 4> cells = CellsAcrossEdges(q);
+  const std::array<double, 4> cells = CellsAcrossEdges(q, 8);
   EXPECT_NEAR(cells[0], 2.0, 1e-12);   // corner 0 to 1: the bottom edge, 16 px from the top
   EXPECT_NEAR(cells[1], 10.0, 1e-12);  // the right edge, 80 px from the left
   EXPECT_NEAR(cells[2], 2.0, 1e-12);

@@ -8,11 +8,16 @@
 #include <vector>
 
 #include "optikin/kinematics/rover_model.h"
+#include "optikin/kinematics/tag_family.h"
 
 namespace optikin::testing_scenes {
 
-// A mount-only rover holding tags at given angles off the camera axis, facing the camera.
-inline kinematics::RoverModel TagRing(const std::vector<double>& angles_deg) {
+// A mount-only rover holding tags of `family` at given angles off the camera axis, facing the
+// camera, each printed 75 mm wide (a tag36h11 of size 60 mm) on a 90 mm plate.
+inline kinematics::RoverModel TagRing(const std::vector<double>& angles_deg,
+                                      const std::string& family = "tag36h11") {
+  const kinematics::TagFamilyLayout* layout = kinematics::FindTagFamily(family);
+  if (!layout) throw std::logic_error("TagRing: unknown family " + family);
   kinematics::RoverModel m;
   m.name = "tag_ring";
   m.cam_from_mount.R = kinematics::RotationAboutAxis(Vec3d::UnitX(), kPi);
@@ -25,8 +30,9 @@ inline kinematics::RoverModel TagRing(const std::vector<double>& angles_deg) {
     const Vec3d d_cam(std::sin(a) * std::cos(az), std::sin(a) * std::sin(az), std::cos(a));
     const Vec3d d = m.cam_from_mount.R.transpose() * d_cam;
     kinematics::AprilTagMarker t;
+    t.family = family;
     t.id = int(i);
-    t.size = 0.06;
+    t.size = 0.075 * layout->width_at_border / layout->total_width;
     t.link_from_tag.t = 0.45 * d;
     const Vec3d z = -d;  // face the camera
     const Vec3d x = z.cross(Vec3d::UnitZ()).norm() > 1e-6

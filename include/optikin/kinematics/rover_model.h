@@ -45,7 +45,10 @@ struct Joint {
 struct AprilTagMarker {
   std::string family = "tag36h11";
   int id = 0;
-  double size = 0;  // edge length of the black border square [m] (libapriltag's tag size)
+  // Edge length [m] of the border square libapriltag detects (its tag size): the black square
+  // of a classic family, the white square inside the black ring of a standard or circle one
+  // (kinematics/tag_family.h).
+  double size = 0;
   Rigid3d link_from_tag;
 };
 

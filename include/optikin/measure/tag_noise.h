@@ -28,9 +28,10 @@ bool TagCornerCovariance(const std::array<Vec2d, 4>& corners_px,
                          double common_sigma_px, Eigen::Matrix<double, 8, 8>* cov_px);
 
 // The cells of a tag's code grid across each of its edges [px]: the distance from edge j's line
-// to the midpoint of the edge across from it, over the black square's 8 cells. A tag seen
-// obliquely has narrow cells across the edges nearly along the line of sight.
-std::array<double, 4> CellsAcrossEdges(const std::array<Vec2d, 4>& corners_px);
+// to the midpoint of the edge across from it, over the border square's `width_at_border` cells
+// (8 for tag36h11, kinematics/tag_family.h). A tag seen obliquely has narrow cells across the
+// edges nearly along the line of sight.
+std::array<double, 4> CellsAcrossEdges(const std::array<Vec2d, 4>& corners_px, int width_at_border);
 
 // The sd [px] an edge's fitted line gains when the cells beside it are narrow: the blur of a
 // cell's width mixes the black border cell's and white border cell's neighbours into the
