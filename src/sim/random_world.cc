@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "optikin/camera/kannala_brandt.h"
+#include "optikin/kinematics/tag_family.h"
 
 namespace optikin::sim {
 
@@ -66,7 +67,9 @@ struct AxleLayout {
 
 class RoverBuilder {
  public:
-  RoverBuilder(Draw& d, std::uint64_t seed) : d_(d) {
+  // `f` draws the tag family and what depends on it alone, so the rest of a seed's world is the
+  // same whichever family it draws.
+  RoverBuilder(Draw& d, Draw& f, std::uint64_t seed) : d_(d), f_(f) {
     r_.name = "random_" + std::to_string(seed);
     r_.links.push_back({});
     r_.links[0].name = "mount";
@@ -82,6 +85,15 @@ class RoverBuilder {
     // A patch, or a stripe across the whole tread.
     marker_width_ = d_.P(0.3) ? width_ : d_.U(0.5, 0.9) * width_;
     tag_size_ = d_.U(0.04, 0.075);
+    // One family for the rover, as a team prints its tags: libapriltag's recommended
+    // tagStandard41h12 and the classic tag36h11 most often. Every family is printed as wide as
+    // a tag36h11 of size tag_size_ (the plates and the arms fit that), so its border square,
+    // the tag's `size`, is a share of that.
+    static const char* kFamilies[] = {"tag36h11",         "tagStandard41h12", "tag25h9",
+                                      "tag16h5",          "tagStandard52h13", "tagCircle21h7",
+                                      "tagCircle49h12",   "tagCustom48h12",   "tag36h10"};
+    family_ = kinematics::FindTagFamily(
+        kFamilies[f_.Pick({0.35, 0.25, 0.08, 0.05, 0.06, 0.05, 0.05, 0.06, 0.05})]);
   }
 
   double ground_z() const { return axle_z_ - radius_; }  // the wheels on the ground at rest
@@ -197,7 +209,9 @@ class RoverBuilder {
               std::to_string(grousers_) + " grousers, marker " +
               std::to_string(int(std::lround(marker_length_ * 1000))) + " x " +
               std::to_string(int(std::lround(marker_width_ * 1000))) + " mm; tags " +
-              std::to_string(int(std::lround(tag_size_ * 1000))) + " mm";
+              family_->name + " " + std::to_string(int(std::lround(TagSize() * 1000))) +
+              " mm (printed " + std::to_string(int(std::lround(1.25 * tag_size_ * 1000))) +
+              " mm)";
     return r_;
   }
 
@@ -238,10 +252,14 @@ class RoverBuilder {
   }
   void AddTag(const std::string& link, const Vec3d& p, bool plate, double yaw) {
     kinematics::AprilTagMarker t;
+    t.family = family_->name;
+    int raw = 0;
     do {
-      t.id = d_.I(0, 586);  // tag36h11
-    } while (!ids_.insert(t.id).second);
-    t.size = tag_size_;
+      raw = d_.I(0, 586);  // (tag36h11's ids: the draws the same for every family)
+    } while (!raw_ids_.insert(raw).second);
+    t.id = raw % family_->num_codes;
+    while (!ids_.insert(t.id).second) t.id = f_.I(0, family_->num_codes - 1);
+    t.size = TagSize();
     t.link_from_tag = At(p[0], p[1], p[2] + (plate ? 0.0065 : 0.0005), yaw);
     Link& l = LinkNamed(link);
     if (plate) {
@@ -251,9 +269,16 @@ class RoverBuilder {
     l.tags.push_back(t);
   }
 
+  // The border square's side [m] of a tag printed as wide as a tag36h11 of size tag_size_.
+  double TagSize() const {
+    return 1.25 * tag_size_ * family_->width_at_border / family_->total_width;
+  }
+
   Draw& d_;
+  Draw& f_;
+  const kinematics::TagFamilyLayout* family_ = nullptr;
   kinematics::RoverModel r_;
-  std::set<int> ids_;
+  std::set<int> raw_ids_, ids_;
   double axle_y_, axle_z_, wheel_x_, radius_, width_, tread_scale_, marker_length_, marker_width_,
       tag_size_;
   int grousers_;
@@ -262,9 +287,9 @@ class RoverBuilder {
 }  // namespace
 
 RandomWorld MakeRandomWorld(std::uint64_t seed, const RenderOptions& base) {
-  Draw d(seed);
+  Draw d(seed), family_draw(seed ^ 0x5DEECE66Dull);
   RandomWorld w;
-  RoverBuilder b(d, seed);
+  RoverBuilder b(d, family_draw, seed);
   b.Axle("front");
   b.Axle("rear");
   w.rover = b.Finish();

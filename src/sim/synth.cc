@@ -14,6 +14,7 @@
 #include "optikin/io/camera_io.h"
 #include "optikin/io/log.h"
 #include "optikin/io/measurements_io.h"
+#include "optikin/kinematics/tag_family.h"
 #include "optikin/measure/measurer.h"
 
 namespace optikin::sim {
@@ -206,6 +207,27 @@ void WriteTruthMeasurements(const io::RoverSetup& truth, const RenderOptions& ro
 
 }  // namespace
 
+kinematics::RoverModel WithTagFamily(const kinematics::RoverModel& rover,
+                                     const std::string& family) {
+  const kinematics::TagFamilyLayout* to = kinematics::FindTagFamily(family);
+  if (!to)
+    throw UsageError("--tag-family: unknown family '" + family + "' (libapriltag's: " +
+                     kinematics::TagFamilyNames() + ")");
+  kinematics::RoverModel out = rover;
+  for (kinematics::Link& link : out.links) {
+    for (kinematics::AprilTagMarker& t : link.tags) {
+      const kinematics::TagFamilyLayout* from = kinematics::FindTagFamily(t.family);
+      if (!from) throw UsageError("rover: unknown tag family '" + t.family + "'");
+      if (t.id >= to->num_codes)
+        throw UsageError("--tag-family: tag " + std::to_string(t.id) + " on link '" + link.name +
+                         "': " + family + " has ids 0 to " + std::to_string(to->num_codes - 1));
+      t.size = kinematics::TagPrintedSize(*from, t.size) * to->width_at_border / to->total_width;
+      t.family = family;
+    }
+  }
+  return out;
+}
+
 SynthResult Synthesize(const std::string& nominal_rover_file, const SynthOptions& o,
                        const std::string& out_dir, const std::function<void(int, int)>& progress) {
   const auto start = std::chrono::steady_clock::now();
@@ -275,6 +297,10 @@ SynthResult Synthesize(const std::string& nominal_rover_file, const SynthOptions
   if (o.response) {
     nominal.camera.set_response(*o.response);
     truth.camera.set_response(*o.response);
+  }
+  if (!o.tag_family.empty()) {
+    nominal.rover = WithTagFamily(nominal.rover, o.tag_family);
+    truth.rover = WithTagFamily(truth.rover, o.tag_family);
   }
 
   // A fresh folder: never mix old and new frames.

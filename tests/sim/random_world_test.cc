@@ -15,6 +15,7 @@
 #include "optikin/estimate/joint_estimator.h"
 #include "optikin/io/log.h"
 #include "optikin/io/rover_io.h"
+#include "optikin/kinematics/tag_family.h"
 #include "optikin/sim/synth.h"
 #include "optikin/sim/trajectory.h"
 
@@ -50,7 +51,7 @@ TEST(RandomWorld, TheSameSeedDrawsTheSameWorld) {
 // Over many seeds: valid rovers, the ranges docs/synthetic-world.md states, the layouts drawn
 // all occurring, and each axle's roll moving some marker (on the axle or its knuckles).
 TEST(RandomWorld, SeedsDrawValidAndVariedWorlds) {
-  std::set<std::string> layouts, responses;
+  std::set<std::string> layouts, responses, families;
   std::set<int> widths, fps;
   bool knuckles_only = false, stripe = false;
   for (std::uint64_t seed = 0; seed < 60; ++seed) {
@@ -77,6 +78,20 @@ TEST(RandomWorld, SeedsDrawValidAndVariedWorlds) {
       const auto& axle = w.rover.links[std::size_t(w.rover.LinkIndex(std::string(side) + "_axle"))];
       knuckles_only = knuckles_only || (axle.tags.empty() && axle.colour_markers.empty());
     }
+    // One family per rover (if it has tags), each tag printed as wide as the others.
+    std::set<std::string> rover_families;
+    std::set<long> printed_um;
+    for (const auto& link : w.rover.links) {
+      for (const auto& t : link.tags) {
+        rover_families.insert(t.family);
+        const kinematics::TagFamilyLayout* f = kinematics::FindTagFamily(t.family);
+        ASSERT_NE(f, nullptr) << t.family;
+        printed_um.insert(std::lround(kinematics::TagPrintedSize(*f, t.size) * 1e6));
+      }
+    }
+    EXPECT_LE(rover_families.size(), 1u);
+    EXPECT_LE(printed_um.size(), 1u);
+    families.insert(rover_families.begin(), rover_families.end());
     const auto& wheel = w.rover.links[std::size_t(w.rover.LinkIndex("wheel_fl"))];
     ASSERT_TRUE(wheel.wheel.has_value());
     stripe = stripe || wheel.correction_markers[0].width >= wheel.wheel->width;
@@ -97,6 +112,8 @@ TEST(RandomWorld, SeedsDrawValidAndVariedWorlds) {
   EXPECT_GE(fps.size(), 8u);
   EXPECT_TRUE(knuckles_only);
   EXPECT_TRUE(stripe);
+  EXPECT_GE(families.size(), 7u) << "of libapriltag's nine families";
+  EXPECT_TRUE(families.count("tag36h11") && families.count("tagStandard41h12"));
 }
 
 TEST(RandomWorld, TheDriveStartsTheWheelsWhereTheWorldSays) {

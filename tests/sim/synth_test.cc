@@ -15,6 +15,7 @@
 
 #include "optikin/core/error.h"
 #include "optikin/io/log.h"
+#include "optikin/io/rover_io.h"
 
 namespace optikin::sim {
 namespace {
@@ -61,6 +62,7 @@ TEST(Synthesize, RefusesNumbersThatMakeNoSenseBeforeWritingAnything) {
       {"--width", [&](SynthOptions* o) { o->width = -5; }},
       {"--supersampling", [&](SynthOptions* o) { o->render.supersampling = 0; }},
       {"--threads", [&](SynthOptions* o) { o->threads = 0; }},
+      {"--tag-family", [&](SynthOptions* o) { o->tag_family = "tag37h11"; }},
       {"--perturb-steer-deg",
        [&](SynthOptions* o) {
          o->perturbation = Perturbation();
@@ -86,6 +88,36 @@ TEST(Synthesize, RefusesNumbersThatMakeNoSenseBeforeWritingAnything) {
       EXPECT_NE(std::string(e.what()).find(option), std::string::npos) << e.what();
     }
     EXPECT_FALSE(fs::exists(d)) << option;
+  }
+}
+
+TEST(Synthesize, AnotherTagFamilyIsPrintedAsWideWithTheSameIds) {
+  const kinematics::RoverModel rover = io::ReadRoverSetup(kSynthRover).rover;
+  const kinematics::RoverModel other = WithTagFamily(rover, "tagStandard41h12");
+  kinematics::RoverModel check = other;
+  EXPECT_EQ(check.Finalize(), "");
+  int n = 0;
+  for (std::size_t l = 0; l < rover.links.size(); ++l) {
+    for (std::size_t i = 0; i < rover.links[l].tags.size(); ++i, ++n) {
+      const kinematics::AprilTagMarker &a = rover.links[l].tags[i], &b = other.links[l].tags[i];
+      EXPECT_EQ(b.family, "tagStandard41h12");
+      EXPECT_EQ(b.id, a.id);
+      // tag36h11's black square is 8 of 10 cells, tagStandard41h12's white one 5 of 9.
+      EXPECT_NEAR(b.size, a.size * 10.0 / 8.0 * 5.0 / 9.0, 1e-15);
+      EXPECT_TRUE((b.link_from_tag.t - a.link_from_tag.t).isZero(0));
+    }
+  }
+  EXPECT_GT(n, 0);
+  kinematics::RoverModel many = rover;
+  many.links[0].tags.push_back(rover.links[1].tags.empty() ? kinematics::AprilTagMarker()
+                                                           : rover.links[1].tags[0]);
+  many.links[0].tags.back().id = 40;
+  try {
+    WithTagFamily(many, "tag16h5");
+    ADD_FAILURE() << "no error";
+  } catch (const UsageError& e) {
+    EXPECT_NE(std::string(e.what()).find("tag16h5 has ids 0 to 29"), std::string::npos)
+        << e.what();
   }
 }
 

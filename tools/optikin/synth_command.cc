@@ -124,6 +124,9 @@ void RegisterSynthCommand(CLI::App& app) {
   c->add_option("--response", a->response,
                 "The camera's response: linear, srgb or \"gamma G\" (rendered with, and written "
                 "to the log's camera files; default: the camera file's, gamma 2.2 if none)");
+  c->add_option("--tag-family", a->opt.tag_family,
+                "Print the rover's tags in this libapriltag family instead (as wide as before, "
+                "same ids): tag36h11, tagStandard41h12, tag25h9, ... (docs/rover-model.md)");
   c->add_option("--supersampling", a->opt.render.supersampling, "Samples per axis on edge pixels")
       ->capture_default_str();
   c->add_option("--motion-blur", a->opt.motion_blur_samples, "Sub-frames per frame (1: off)")

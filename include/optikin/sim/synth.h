@@ -31,6 +31,10 @@ struct Perturbation {
 Perturbation CalibrationPerturbation();
 // The nominal rover with a perturbation applied (zero offsets and cam_from_mount).
 kinematics::RoverModel Perturb(const kinematics::RoverModel& nominal, const Perturbation& p);
+// The rover with every tag in `family` (kinematics/tag_family.h), printed as wide as before and
+// with the same id. Throws UsageError for an unknown family or an id the family lacks.
+kinematics::RoverModel WithTagFamily(const kinematics::RoverModel& rover,
+                                     const std::string& family);
 
 struct SynthOptions {
   std::string preset = "short";
@@ -49,6 +53,9 @@ struct SynthOptions {
   // The camera's response: rendered with, and written to the log's camera files (default: the
   // camera file's own, gamma 2.2 when it says none).
   std::optional<camera::Response> response;
+  // Print every tag of the rover (nominal and true) in this libapriltag family instead, as wide
+  // as it was printed: its size becomes the new family's border square (WithTagFamily).
+  std::string tag_family;
   // A world drawn from this seed instead of the rover file (sim/random_world.h): its rover,
   // camera, light, noise, speed, wheel start angles and frame rate; the preset's drive. The
   // perturbation, response, size and duration options still apply.
