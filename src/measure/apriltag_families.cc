@@ -52,6 +52,13 @@ void DestroyApriltagFamily(apriltag_family_t* family) {
   if (e) e->destroy(family);
 }
 
+int TrackedDecodeBits(const apriltag_family_t& family) {
+  const int bits = TrackedBitErrors(family);
+  const double n = family.nbits;
+  const double entries = double(family.ncodes) * (1 + n + n * (n - 1) / 2);
+  return bits >= 2 && entries > 4e6 ? 1 : bits;
+}
+
 std::vector<std::uint8_t> TagCells(const std::string& family, int id, int* width) {
   apriltag_family_t* f = CreateApriltagFamily(family);
   if (!f) throw std::invalid_argument("unknown tag family '" + family + "'");

@@ -3,8 +3,9 @@
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
-#include <bitset>
 #include <vector>
+
+#include "apriltag_families.h"
 
 namespace optikin::measure {
 
@@ -164,8 +165,15 @@ bool FitTag(const cv::Mat& patch, const apriltag_family_t& family, int id,
   double white = 0, black = 0;
   BorderLevels(sample, wb, family.reversed_border, &white, &black);
   if (!(white >= 0 && black >= 0 && white - black > 2 * kMinStep)) return false;
-  const double threshold = 0.5 * (white + black);
-  std::uint64_t code = 0;
+  // Each bit against both the arithmetic and the geometric mean of the border's levels. In
+  // linear light a shadow scales a cell's level: a white cell in a cast shadow (a quarter of
+  // its light) lies between the two means, as does a black one blurred by white neighbours.
+  // Such a bit is an erasure, not an error; the code must be this tag's within the
+  // errors-and-erasures bound, 2 errors + erasures <= the family's distance - 3, with at most
+  // TrackedBitErrors errors (apriltag_families.h).
+  const double mid = 0.5 * (white + black);
+  const double geo = std::sqrt(white * std::max(black, 1.0));
+  int errors = 0, erasures = 0;
   for (std::uint32_t i = 0; i < family.nbits; ++i) {
     // (Cells outside the border square, as the standard families have, at negative indices
     // stored in unsigned fields: libapriltag reads them as int too.)
@@ -173,9 +181,11 @@ bool FitTag(const cv::Mat& patch, const apriltag_family_t& family, int id,
     const double ty = 2 * ((double(std::int32_t(family.bit_y[i])) + 0.5) / wb - 0.5);
     const double val = sample(tx, ty);
     if (val < 0) return false;
-    code = (code << 1) | std::uint64_t(val > threshold);
+    const bool want = (family.codes[id] >> (family.nbits - 1 - i)) & 1;
+    if (val > mid ? !want : val < geo ? want : false) ++errors;
+    if (val <= mid && val >= geo) ++erasures;
   }
-  if (std::bitset<64>(code ^ family.codes[id]).count() > 1) return false;
+  if (errors > TrackedBitErrors(family) || 2 * errors + erasures > int(family.h) - 3) return false;
   *q = c;
   *contrast = (white - black) / 255.0;
   return true;

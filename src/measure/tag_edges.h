@@ -78,8 +78,10 @@ void BorderLevels(F&& sample, int width_at_border, bool reversed_border, double*
 // predicted ones (its border square's, kinematics/tag_family.h; a reversed border's edges are
 // white inside): the four edges searched within ~a cell of their predicted lines and fitted,
 // then again within 1.5 px of the fitted lines until the corners settle; the corners are the
-// lines' intersections. The tag's bits, read through those corners against the middle of the
-// border's two levels, must be code `id` of `family` within one bit (the detector's rule here).
+// lines' intersections. The tag's bits, read through those corners against the border's two
+// levels (a bit between their geometric and arithmetic means, as a white cell in a cast shadow
+// is, counts as an erasure), must be code `id` of `family` within the errors-and-erasures bound
+// (at most TrackedBitErrors errors, apriltag_families.h; 2 errors + erasures <= distance - 3).
 // `contrast`: the border's white minus its black, linear, in [0, 1].
 bool FitTag(const cv::Mat& patch, const apriltag_family_t& family, int id,
             const std::array<Vec2d, 4>& pred, std::array<Vec2d, 4>* q, double* contrast);

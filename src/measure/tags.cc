@@ -38,10 +38,10 @@ TagMeasurer::TagMeasurer(const kinematics::RoverModel& rover, const camera::Came
                                  "': tag family '" + t.family +
                                  "' (supported: " + kinematics::TagFamilyNames() + ")");
         families_[t.family] = f;
-        // One bit corrected, as the decode below accepts (libapriltag's default of 2 builds a
-        // table of every code within 2 bits: ~30 s and ~1 GB for tagStandard52h13).
+        // The full frame: one bit corrected, as its detections are accepted. Tracked tags in
+        // their views: as many as they may have misread (apriltag_families.h).
         apriltag_detector_add_family_bits(detector_, f, 1);
-        apriltag_detector_add_family_bits(local_, f, 1);
+        apriltag_detector_add_family_bits(local_, f, TrackedDecodeBits(*f));
       }
       tag_by_id_[t.id] = tags_.size();
       tags_.push_back({int(l), t.id, t.size, t.link_from_tag, layout, families_.at(t.family)});
@@ -269,7 +269,7 @@ void TagMeasurer::Track(const cv::Mat& rgb, const std::vector<Rigid3d>& poses,
     for (int i = 0; i < zarray_size(found); ++i) {
       apriltag_detection_t* d;
       zarray_get(found, i, &d);
-      if (d->id != t.id || d->hamming > 1 || d->family != t.family) {
+      if (d->id != t.id || d->hamming > TrackedBitErrors(*t.family) || d->family != t.family) {
         ++fm->tags_rejected;
         continue;
       }

@@ -9,6 +9,12 @@
 #include <gtest/gtest.h>
 
 #include <functional>
+#include <string>
+#include <vector>
+
+#include "measure/apriltag_families.h"
+#include "optikin/kinematics/tag_family.h"
+#include "optikin/measure/tag_cells.h"
 
 namespace optikin::measure {
 namespace {
@@ -98,6 +104,53 @@ TEST(TagEdges, ADrawnTagsCornersAreFoundFromAnInexactPrediction) {
   for (Vec2d& p : pred) p += Vec2d(6, 0);
   EXPECT_FALSE(FitTag(im, *fam, 5, pred, &q, &contrast));
   tag36h11_destroy(fam);
+}
+
+// A tag of any family drawn as DrawnTag draws tag36h11 (its border square at tag coordinates
+// ±1), in linear grey, `shade(tx, ty)` scaling its light (a cast shadow).
+cv::Mat DrawFamilyTag(const DrawnTag& tag, const std::string& family, int id,
+                      const std::function<double(double, double)>& shade) {
+  int w = 0;
+  const std::vector<std::uint8_t> cells = TagCells(family, id, &w);
+  const kinematics::TagFamilyLayout& l = *kinematics::FindTagFamily(family);
+  const double c = std::cos(tag.angle), s = std::sin(tag.angle);
+  return Draw(120, [&](double x, double y) {
+    const Vec2d d = (Vec2d(x, y) - tag.centre) / tag.scale;
+    const double tx = c * d.x() + s * d.y(), ty = -s * d.x() + c * d.y();
+    // Cell (0, 0) top-left of the printed tag; tag y up is image y down here, as in DrawnTag.
+    const double cell = 2.0 / l.width_at_border;
+    const int X = int(std::floor(tx / cell + 0.5 * w)), Y = int(std::floor(ty / cell + 0.5 * w));
+    const double light = 220 * shade(tx, ty);
+    if (X < 0 || Y < 0 || X >= w || Y >= w) return light;  // a white plate
+    return cells[std::size_t(Y * w + X)] ? light : 0.04 * light;
+  });
+}
+
+// The outer data ring of a tagStandard41h12 half in a cast shadow (a quarter of the light):
+// its white cells read between the border's levels' geometric and arithmetic means. Read
+// against the arithmetic mean alone they were 3-4 errors, and the tag was lost for good in a
+// randomised world (seed 15, both right knuckles); as erasures it is this tag. Another id is
+// still refused, as is a tag whose every outer cell is in the dark.
+TEST(TagEdges, ATagHalfInACastShadowIsReadWithErasures) {
+  DrawnTag tag;
+  tag.centre = Vec2d(60.3, 59.8);
+  tag.scale = 22;
+  auto shadow = [](double, double ty) { return ty < -1.2 ? 0.25 : 1.0; };
+  const cv::Mat im = DrawFamilyTag(tag, "tagStandard41h12", 21, shadow);
+  apriltag_family_t* fam = CreateApriltagFamily("tagStandard41h12");
+  std::array<Vec2d, 4> pred = tag.Corners();
+  for (Vec2d& p : pred) p += Vec2d(0.2, -0.3);
+  std::array<Vec2d, 4> q;
+  double contrast = 0;
+  ASSERT_TRUE(FitTag(im, *fam, 21, pred, &q, &contrast));
+  for (int k = 0; k < 4; ++k)
+    EXPECT_LT((q[std::size_t(k)] - tag.Corners()[std::size_t(k)]).norm(), 0.05) << "corner " << k;
+  EXPECT_FALSE(FitTag(im, *fam, 22, pred, &q, &contrast));
+  const cv::Mat dark = DrawFamilyTag(tag, "tagStandard41h12", 21, [](double tx, double ty) {
+    return std::max(std::abs(tx), std::abs(ty)) > 1.2 ? 0.02 : 1.0;
+  });
+  EXPECT_FALSE(FitTag(dark, *fam, 21, pred, &q, &contrast));
+  DestroyApriltagFamily(fam);
 }
 
 TEST(TagEdges, BorderLevelsAreTheWhiteBorderAndTheBlackSquare) {

@@ -283,8 +283,9 @@ TEST(Tags, TagsOutOfViewFacingAwayOrHiddenAreNotReported) {
 }
 
 // Tags so small their cells are ~1.3 px (a quarter of the ring's): libapriltag finds no quad
-// at the fisheye's resolution, tracked or in the full frame. In a view upsampled to 3 px cells,
-// and at start-up in the image upsampled 3x, every one is found, its corners near the truth.
+// at the fisheye's resolution, in the full frame; tracked there, their corners are 0.27 px off.
+// In a view upsampled to 3 px cells, and at start-up in the image upsampled 3x, every one is
+// found, its corners near the truth.
 TEST(Tags, TagsWithOnePixelCellsAreFoundInAnUpsampledView) {
   kinematics::RoverModel ring = testing_scenes::TagRing({0, 30, 50, 65});
   for (auto& t : ring.links[0].tags) t.size *= 0.25;
@@ -318,14 +319,17 @@ TEST(Tags, TagsWithOnePixelCellsAreFoundInAnUpsampledView) {
   const int start = corners(MeasureOptions(), true, &rms_start);
   const int start_native = corners(native, true, &rms_start_native);
   std::printf(
-      "1.3 px cells: tracked %d corners (RMS %.3f px) upsampled, %d at native resolution; "
-      "start-up %d (RMS %.3f px) upsampled, %d not\n",
-      up, rms_up, at_native, start, rms_start, start_native);
+      "1.3 px cells: tracked %d corners (RMS %.3f px) upsampled, %d (RMS %.3f px) at native "
+      "resolution; start-up %d (RMS %.3f px) upsampled, %d not\n",
+      up, rms_up, at_native, rms_native, start, rms_start, start_native);
   EXPECT_EQ(up, 16);
   EXPECT_LT(rms_up, 0.3);
   EXPECT_EQ(start, 16);
   EXPECT_LT(rms_start, 1.0);
-  EXPECT_LT(at_native, 16) << "the scene no longer tests what it should";
+  // At native resolution the edge fit reads the blurred cells' code only with erasures
+  // (tag_edges.h), and its corners are twice as far off.
+  EXPECT_TRUE(at_native < 16 || rms_up < 0.6 * rms_native)
+      << "the scene no longer tests what it should";
   EXPECT_LT(start_native, 16) << "the scene no longer tests what it should";
 }
 
