@@ -31,14 +31,17 @@ optikin_target_defaults(optikin_estimate)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET GLOBAL libdeflate)
+# liburdfdom: the URDF import (io/urdf_import.cc), its parser a private dependency.
+pkg_check_modules(URDFDOM REQUIRED IMPORTED_TARGET GLOBAL urdfdom)
 add_library(optikin_io STATIC io/camera_io.cc io/camera_read_text.cc io/camera_read_yaml.cc
                               io/camera_write.cc io/log.cc io/measurements_io.cc io/png.cc
-                              io/rover_io.cc io/states_io.cc io/text.cc io/yaml_util.cc)
+                              io/rover_io.cc io/states_io.cc io/text.cc io/urdf_import.cc
+                              io/yaml_util.cc)
 # (io reads and writes the estimators' and detectors' result types, from their headers only: it
 # links neither, so the fuzz targets build without them.)
 target_link_libraries(optikin_io PUBLIC optikin_camera optikin_kinematics
                                  PRIVATE yaml-cpp nlohmann_json::nlohmann_json ${OpenCV_LIBS}
-                                         PkgConfig::LIBDEFLATE)
+                                         PkgConfig::LIBDEFLATE PkgConfig::URDFDOM)
 optikin_target_defaults(optikin_io)
 
 # sim: the synthetic world (renderer, trajectories). The tags' printed cells come from

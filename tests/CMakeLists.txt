@@ -58,6 +58,7 @@ optikin_add_test(optikin_io_test
   io/log_test.cc
   io/png_test.cc
   io/results_io_test.cc
+  io/urdf_import_test.cc
   LIBS ${OpenCV_LIBS} PkgConfig::LIBDEFLATE)
 
 optikin_add_test(optikin_kinematics_test kinematics/rover_model_test.cc)

@@ -11,6 +11,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libdeflate-dev  # the fast PNG decoder's inflate (src/io/png.cc; already pulled in by libopencv-dev)
+  liburdfdom-dev  # URDF models (src/io/urdf_import.cc, `optikin rover import`)
   clang-format
   python3-matplotlib  # the plots of `optikin replay` (tools/plot_replay.py)
 )

@@ -6,6 +6,7 @@
 #include "optikin/core/error.h"
 #include "optikin/io/camera_io.h"
 #include "optikin/kinematics/tag_family.h"
+#include "rover_yaml.h"
 #include "text.h"
 #include "yaml_util.h"
 
@@ -13,8 +14,9 @@ namespace optikin::io {
 
 using kinematics::RoverModel;
 
-namespace {
+namespace internal {
 
+namespace {
 using internal::AsDouble;
 using internal::AsDoubleList;
 using internal::AsDoubleListOfSize;
@@ -23,6 +25,8 @@ using internal::AsString;
 using internal::At;
 using internal::Require;
 using internal::YamlCtx;
+
+}  // namespace
 
 // Refuses keys the format does not have, so a typo in a hand-edited file is an error, not a
 // silently ignored setting.
@@ -95,11 +99,9 @@ void ForEach(const YamlCtx& ctx, const YAML::Node& parent, const std::string& ke
   for (std::size_t i = 0; i < n.size(); ++i) f(n[i], where + key + "[" + std::to_string(i) + "]");
 }
 
-kinematics::Link ReadLink(const YamlCtx& ctx, const YAML::Node& n, const std::string& where) {
-  OnlyKeys(ctx, n, where,
-           {"name", "boxes", "tags", "colour_markers", "wheel", "correction_markers"});
-  kinematics::Link link;
-  link.name = AsString(ctx, Require(ctx, n, where, {"name"}), where + ".name");
+void ReadLinkContents(const YamlCtx& ctx, const YAML::Node& n, const std::string& where,
+                      kinematics::Link* link_out) {
+  kinematics::Link& link = *link_out;
   const std::string w = where + ".";
   ForEach(ctx, n, "boxes", w, [&](const YAML::Node& b, const std::string& at) {
     OnlyKeys(ctx, b, at, {"size", "pose", "rgb"});
@@ -156,13 +158,21 @@ kinematics::Link ReadLink(const YamlCtx& ctx, const YAML::Node& n, const std::st
     cm.width = AsPositive(ctx, Require(ctx, c, at, {"width"}), at + ".width");
     link.correction_markers.push_back(cm);
   });
+}
+
+kinematics::Link ReadLink(const YamlCtx& ctx, const YAML::Node& n, const std::string& where) {
+  OnlyKeys(ctx, n, where,
+           {"name", "boxes", "tags", "colour_markers", "wheel", "correction_markers"});
+  kinematics::Link link;
+  link.name = AsString(ctx, Require(ctx, n, where, {"name"}), where + ".name");
+  ReadLinkContents(ctx, n, where, &link);
   return link;
 }
 
 kinematics::Joint ReadJoint(const YamlCtx& ctx, const YAML::Node& n, const std::string& where) {
-  OnlyKeys(
-      ctx, n, where,
-      {"name", "type", "parent", "child", "origin", "axis", "limits", "zero_offset", "ackermann"});
+  OnlyKeys(ctx, n, where,
+           {"name", "type", "parent", "child", "origin", "axis", "limits", "zero_offset",
+            "ackermann", "mimic"});
   kinematics::Joint j;
   j.name = AsString(ctx, Require(ctx, n, where, {"name"}), where + ".name");
   const std::string type = AsString(ctx, Require(ctx, n, where, {"type"}), where + ".type");
@@ -198,12 +208,30 @@ kinematics::Joint ReadJoint(const YamlCtx& ctx, const YAML::Node& n, const std::
     m.wheel_x = AsDouble(ctx, Require(ctx, a, at, {"wheel_x"}), at + ".wheel_x");
     j.ackermann = m;
   }
+  if (const YAML::Node a = n["mimic"]) {
+    const std::string at = where + ".mimic";
+    OnlyKeys(ctx, a, at, {"source", "multiplier", "offset"});
+    kinematics::LinearMimic m;
+    m.source = AsString(ctx, Require(ctx, a, at, {"source"}), at + ".source");
+    if (a["multiplier"]) m.multiplier = AsDouble(ctx, a["multiplier"], at + ".multiplier");
+    if (a["offset"]) m.offset = AsDouble(ctx, a["offset"], at + ".offset");
+    j.mimic = m;
+  }
   return j;
 }
 
-}  // namespace
+}  // namespace internal
 
 namespace {
+using internal::AsPose;
+using internal::AsString;
+using internal::At;
+using internal::OnlyKeys;
+using internal::ReadJoint;
+using internal::ReadLink;
+using internal::Require;
+using internal::YamlCtx;
+
 RoverModel ReadRoverUnguarded(const std::string& text, const std::string& source_name,
                               const std::string& base_dir) {
   const YamlCtx ctx{source_name};
@@ -331,6 +359,10 @@ std::string WriteRoverToString(const RoverModel& rover, const std::string& camer
       s += "    ackermann: {source: " + j.ackermann->source +
            ", icr_y: " + FormatDouble(j.ackermann->icr_y) +
            ", wheel_x: " + FormatDouble(j.ackermann->wheel_x) + "}\n";
+    if (j.mimic)
+      s += "    mimic: {source: " + j.mimic->source +
+           ", multiplier: " + FormatDouble(j.mimic->multiplier) +
+           ", offset: " + FormatDouble(j.mimic->offset) + "}\n";
   }
   return s;
 }

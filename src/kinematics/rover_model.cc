@@ -86,12 +86,28 @@ std::string RoverModel::Finalize() {
       return "link `" + links[i].name + "` is not the child of any joint";
   for (std::size_t j = 0; j < joints.size(); ++j) {
     const Joint& jt = joints[j];
+    if (!jt.mimic) continue;
+    const std::string who = "joint `" + jt.name + "`";
+    if (jt.ackermann) return who + ": a joint is an Ackermann or a linear mimic, not both";
+    if (!jt.movable()) return who + ": a mimic joint must be revolute or prismatic";
+    const int src = JointIndex(jt.mimic->source);
+    if (src < 0) return who + ": unknown mimic source joint `" + jt.mimic->source + "`";
+    if (joints[src].is_mimic()) return who + ": its mimic source must not itself be a mimic";
+    if (!joints[src].movable()) return who + ": its mimic source must be movable";
+    if (src > int(j)) return who + ": its mimic source must come before it";
+    if (!(std::abs(jt.mimic->multiplier) > 1e-12) || !std::isfinite(jt.mimic->multiplier))
+      return who + ": the mimic's multiplier must be a non-zero number";
+    if (!std::isfinite(jt.mimic->offset)) return who + ": the mimic's offset must be finite";
+    joint_mimic_source[j] = src;
+  }
+  for (std::size_t j = 0; j < joints.size(); ++j) {
+    const Joint& jt = joints[j];
     if (!jt.ackermann) continue;
     const std::string who = "joint `" + jt.name + "`";
     if (jt.type != JointType::kRevolute) return who + ": an Ackermann joint must be revolute";
     const int src = JointIndex(jt.ackermann->source);
     if (src < 0) return who + ": unknown Ackermann source joint `" + jt.ackermann->source + "`";
-    if (joints[src].ackermann) return who + ": its Ackermann source must not itself be a mimic";
+    if (joints[src].is_mimic()) return who + ": its Ackermann source must not itself be a mimic";
     if (src > int(j)) return who + ": its Ackermann source must come before it";
     if (!(std::abs(jt.ackermann->icr_y) > 1e-6) || !std::isfinite(jt.ackermann->icr_y))
       return who + ": icr_y must be a non-zero distance";
@@ -101,12 +117,12 @@ std::string RoverModel::Finalize() {
     const int j = JointIndex(state_names[s]);
     if (j < 0) return "state `" + state_names[s] + "` names no joint";
     if (!joints[j].movable()) return "state `" + state_names[s] + "` names a fixed joint";
-    if (joints[j].ackermann) return "state `" + state_names[s] + "` names an Ackermann mimic joint";
+    if (joints[j].is_mimic()) return "state `" + state_names[s] + "` names a mimic joint";
     if (joint_state_index[j] >= 0) return "state `" + state_names[s] + "` is listed twice";
     joint_state_index[j] = int(s);
   }
   for (std::size_t j = 0; j < joints.size(); ++j) {
-    if (joints[j].movable() && !joints[j].ackermann && joint_state_index[j] < 0)
+    if (joints[j].movable() && !joints[j].is_mimic() && joint_state_index[j] < 0)
       return "joint `" + joints[j].name + "` is movable but not in the state list";
   }
   return "";

@@ -4,7 +4,7 @@
 #   OPTIKIN_FUZZ=ON (clang, tools/fuzz.sh): linked with libFuzzer to search for crashing inputs.
 #   otherwise (the test suite): linked with replay_main.cc and run over the seed corpus and the
 #   inputs that once crashed them, in the Release and the sanitizer builds alike.
-set(OPTIKIN_FUZZ_TARGETS camera rover log_tables results png)
+set(OPTIKIN_FUZZ_TARGETS camera rover urdf log_tables results png)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 
 foreach(t IN LISTS OPTIKIN_FUZZ_TARGETS)

@@ -203,6 +203,22 @@ TEST(RoverFile, MalformedFilesNameTheProblem) {
   ExpectError(Replace(t, "ackermann: {source: front_steer, icr_y: -0.30, wheel_x: -0.30}",
                       "ackermann: {source: steering, icr_y: -0.30, wheel_x: -0.30}"),
               {"wheel_fl_steer", "unknown Ackermann source joint `steering`"});
+  ExpectError(Replace(t, "ackermann: {source: front_steer, icr_y: -0.30, wheel_x: -0.30}",
+                      "ackermann: {source: front_steer, icr_y: -0.30, wheel_x: -0.30},\n"
+                      "     mimic: {source: front_steer, multiplier: 0.9}"),
+              {"wheel_fl_steer", "an Ackermann or a linear mimic, not both"});
+  ExpectError(Replace(t, "ackermann: {source: front_steer, icr_y: -0.30, wheel_x: -0.30}}",
+                      "mimic: {source: wheel_fr_steer}}"),
+              {"wheel_fl_steer", "mimic source must not itself be a mimic"});
+  ExpectError(Replace(t, "ackermann: {source: front_steer, icr_y: -0.30, wheel_x: -0.30}}",
+                      "mimic: {source: rear_steer}}"),
+              {"wheel_fl_steer", "mimic source must come before it"});
+  ExpectError(Replace(t, "ackermann: {source: front_steer, icr_y: -0.30, wheel_x: -0.30}}",
+                      "mimic: {source: front_steer, multiplier: 0}}"),
+              {"wheel_fl_steer", "multiplier must be a non-zero number"});
+  ExpectError(Replace(t, "ackermann: {source: front_steer, icr_y: -0.30, wheel_x: -0.30}}",
+                      "mimic: {source: front_steer, gain: 2}}"),
+              {"joints[3].mimic.gain", "unknown key"});
   ExpectError(Replace(t, "{id: 0, size: 0.06,", "{family: tag37h11, id: 0, size: 0.06,"),
               {"tags[0].family", "unknown tag family 'tag37h11'", "tagStandard41h12"});
   ExpectError(Replace(t, "{id: 0, size: 0.06,", "{family: tag25h9, id: 35, size: 0.06,"),

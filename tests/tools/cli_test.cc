@@ -75,6 +75,35 @@ TEST(Cli, ConvertWritesALoadableFile) {
   std::filesystem::remove(out);
 }
 
+TEST(Cli, RoverImportWritesARoverFileFromAUrdfAndRefusesToOverwriteIt) {
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("optikin_cli_urdf_" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string out = (dir / "rover.yaml").string();
+  const std::string urdf = std::string(OPTIKIN_SOURCE_DIR) + "/data/urdf/";
+  const std::string args = "rover import " + urdf + "default_rover.urdf --markers " + urdf +
+                           "default_rover_markers.yaml --out " + out;
+  Result r = RunOptikin(args);
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("10 states, 4 tags, 8 colour markers, 4 wheels"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("warning: " + urdf + "default_rover.urdf: link 'wheel_fl': a cylinder"),
+            std::string::npos)
+      << r.out;
+  // A rover file optikin reads, its camera found from where it was written.
+  const io::RoverSetup setup = io::ReadRoverSetup(out);
+  EXPECT_EQ(setup.rover.num_states(), 10);
+  EXPECT_EQ(setup.camera.width(), 1280);
+  r = RunOptikin(args);
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("exists"), std::string::npos) << r.out;
+  r = RunOptikin("rover import " + urdf + "default_rover.urdf --markers " + urdf +
+                 "default_rover.urdf --out " + (dir / "x.yaml").string());
+  EXPECT_EQ(r.code, 3) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.yaml"));
+  std::filesystem::remove_all(dir);
+}
+
 TEST(Cli, SynthWritesALogAndRefusesToOverwriteIt) {
   const auto out =
       std::filesystem::temp_directory_path() / ("optikin_cli_synth_" + std::to_string(getpid()));

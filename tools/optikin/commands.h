@@ -22,6 +22,7 @@ void RegisterEstimateCommand(CLI::App& app);
 void RegisterReplayCommand(CLI::App& app);
 void RegisterCalibrateCommand(CLI::App& app);
 void RegisterBenchCommand(CLI::App& app);
+void RegisterRoverCommands(CLI::App& app);
 
 // A rendered sample log in `dir` (`optikin demo`, `optikin bench`): rendered from `rover` with
 // `synth` unless a complete one rendered from the same (stamped in dir/demo-stamp.txt) is there.

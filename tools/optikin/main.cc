@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   optikin::tools::RegisterReplayCommand(app);
   optikin::tools::RegisterCalibrateCommand(app);
   optikin::tools::RegisterBenchCommand(app);
+  optikin::tools::RegisterRoverCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -26,6 +26,14 @@ struct AckermannMimic {
   double wheel_x = 0;  // [m], the kingpin's x in that frame (left wheel negative)
 };
 
+// A joint that follows another linearly, as a URDF <mimic>: value = multiplier x the source's
+// physical value + offset (a rocker-bogie's differential: the right rocker = -1 x the left).
+struct LinearMimic {
+  std::string source;     // name of the joint it follows
+  double multiplier = 1;  // non-zero
+  double offset = 0;      // [rad] or [m]
+};
+
 struct Joint {
   std::string name;
   JointType type = JointType::kFixed;
@@ -36,6 +44,8 @@ struct Joint {
   double upper = std::numeric_limits<double>::infinity();
   double zero_offset = 0;  // physical value = state value + zero_offset
   std::optional<AckermannMimic> ackermann;
+  std::optional<LinearMimic> mimic;  // (not both)
+  bool is_mimic() const { return ackermann.has_value() || mimic.has_value(); }
 
   bool movable() const { return type != JointType::kFixed; }
 };
@@ -119,7 +129,8 @@ struct RoverModel {
   std::string Finalize();
 };
 
-// Physical value of joint j (state + zero offset, or the Ackermann function of its source).
+// Physical value of joint j (state + zero offset, or the Ackermann or linear function of its
+// source's physical value, + its own zero offset).
 template <typename T>
 T JointValue(const RoverModel& model, int j, const T* state) {
   const Joint& joint = model.joints[j];
@@ -131,6 +142,8 @@ T JointValue(const RoverModel& model, int j, const T* state) {
   using std::cos;
   using std::sin;
   const T delta = JointValue(model, src, state);
+  if (joint.mimic)
+    return T(joint.mimic->multiplier) * delta + T(joint.mimic->offset) + T(joint.zero_offset);
   const AckermannMimic& a = *joint.ackermann;
   // tan(dw) = yc sin / (yc cos - xw sin), written so the denominator stays positive.
   const T num = T(a.icr_y) * sin(delta);
