@@ -2,11 +2,11 @@
 // double-Ackermann rover of other proportions with its own marker layout (tags on the axles,
 // the steering linkages or only the knuckles; on white plates or bare; one AprilTag family of
 // libapriltag's nine; colour marker pairs or none), its own wheels (radius, width, grousers,
-// tread scale, correction marker size, a stripe across the whole tread included), its own camera (lens coefficients, field of view,
-// resolution, principal point off centre, response curve), light (sun height and direction,
-// fill), ground and sensor noise, wheel start angles anywhere in a turn, speed and frame rate.
-// The rover and camera are written as a user would write their files; nothing is told to the
-// estimator but what those files say. docs/synthetic-world.md lists the ranges.
+// tread scale, correction marker size, a stripe across the whole tread included), its own camera
+// (lens coefficients, field of view, resolution, principal point off centre, response curve), light
+// (sun height and direction, fill), ground and sensor noise, wheel start angles anywhere in a turn,
+// speed and frame rate. The rover and camera are written as a user would write their files; nothing
+// is told to the estimator but what those files say. docs/synthetic-world.md lists the ranges.
 #pragma once
 
 #include <cstdint>
