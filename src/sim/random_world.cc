@@ -89,9 +89,9 @@ class RoverBuilder {
     // tagStandard41h12 and the classic tag36h11 most often. Every family is printed as wide as
     // a tag36h11 of size tag_size_ (the plates and the arms fit that), so its border square,
     // the tag's `size`, is a share of that.
-    static const char* kFamilies[] = {"tag36h11",         "tagStandard41h12", "tag25h9",
-                                      "tag16h5",          "tagStandard52h13", "tagCircle21h7",
-                                      "tagCircle49h12",   "tagCustom48h12",   "tag36h10"};
+    static const char* kFamilies[] = {"tag36h11",       "tagStandard41h12", "tag25h9",
+                                      "tag16h5",        "tagStandard52h13", "tagCircle21h7",
+                                      "tagCircle49h12", "tagCustom48h12",   "tag36h10"};
     family_ = kinematics::FindTagFamily(
         kFamilies[f_.Pick({0.35, 0.25, 0.08, 0.05, 0.06, 0.05, 0.05, 0.06, 0.05})]);
   }
@@ -210,8 +210,7 @@ class RoverBuilder {
               std::to_string(int(std::lround(marker_length_ * 1000))) + " x " +
               std::to_string(int(std::lround(marker_width_ * 1000))) + " mm; tags " +
               family_->name + " " + std::to_string(int(std::lround(TagSize() * 1000))) +
-              " mm (printed " + std::to_string(int(std::lround(1.25 * tag_size_ * 1000))) +
-              " mm)";
+              " mm (printed " + std::to_string(int(std::lround(1.25 * tag_size_ * 1000))) + " mm)";
     return r_;
   }
 

@@ -211,8 +211,8 @@ kinematics::RoverModel WithTagFamily(const kinematics::RoverModel& rover,
                                      const std::string& family) {
   const kinematics::TagFamilyLayout* to = kinematics::FindTagFamily(family);
   if (!to)
-    throw UsageError("--tag-family: unknown family '" + family + "' (libapriltag's: " +
-                     kinematics::TagFamilyNames() + ")");
+    throw UsageError("--tag-family: unknown family '" + family +
+                     "' (libapriltag's: " + kinematics::TagFamilyNames() + ")");
   kinematics::RoverModel out = rover;
   for (kinematics::Link& link : out.links) {
     for (kinematics::AprilTagMarker& t : link.tags) {

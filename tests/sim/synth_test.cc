@@ -116,8 +116,7 @@ TEST(Synthesize, AnotherTagFamilyIsPrintedAsWideWithTheSameIds) {
     WithTagFamily(many, "tag16h5");
     ADD_FAILURE() << "no error";
   } catch (const UsageError& e) {
-    EXPECT_NE(std::string(e.what()).find("tag16h5 has ids 0 to 29"), std::string::npos)
-        << e.what();
+    EXPECT_NE(std::string(e.what()).find("tag16h5 has ids 0 to 29"), std::string::npos) << e.what();
   }
 }
 
