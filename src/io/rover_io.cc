@@ -169,6 +169,24 @@ kinematics::Link ReadLink(const YamlCtx& ctx, const YAML::Node& n, const std::st
   return link;
 }
 
+kinematics::AckermannMimic ReadAckermann(const YamlCtx& ctx, const YAML::Node& a,
+                                         const std::string& at) {
+  OnlyKeys(ctx, a, at, {"source", "icr_y", "wheel_x"});
+  kinematics::AckermannMimic m;
+  m.source = AsString(ctx, Require(ctx, a, at, {"source"}), at + ".source");
+  m.icr_y = AsDouble(ctx, Require(ctx, a, at, {"icr_y"}), at + ".icr_y");
+  m.wheel_x = AsDouble(ctx, Require(ctx, a, at, {"wheel_x"}), at + ".wheel_x");
+  return m;
+}
+
+std::string CameraPath(const YamlCtx& ctx, const YAML::Node& root, const std::string& base_dir) {
+  const std::string cam = AsString(ctx, Require(ctx, root, "", {"camera"}), "camera");
+  const std::filesystem::path cam_path(cam);
+  return cam_path.is_absolute()
+             ? cam
+             : (std::filesystem::path(base_dir) / cam_path).lexically_normal().string();
+}
+
 kinematics::Joint ReadJoint(const YamlCtx& ctx, const YAML::Node& n, const std::string& where) {
   OnlyKeys(ctx, n, where,
            {"name", "type", "parent", "child", "origin", "axis", "limits", "zero_offset",
@@ -199,15 +217,8 @@ kinematics::Joint ReadJoint(const YamlCtx& ctx, const YAML::Node& n, const std::
     j.upper = l[1];
   }
   if (n["zero_offset"]) j.zero_offset = AsDouble(ctx, n["zero_offset"], where + ".zero_offset");
-  if (const YAML::Node a = n["ackermann"]) {
-    const std::string at = where + ".ackermann";
-    OnlyKeys(ctx, a, at, {"source", "icr_y", "wheel_x"});
-    kinematics::AckermannMimic m;
-    m.source = AsString(ctx, Require(ctx, a, at, {"source"}), at + ".source");
-    m.icr_y = AsDouble(ctx, Require(ctx, a, at, {"icr_y"}), at + ".icr_y");
-    m.wheel_x = AsDouble(ctx, Require(ctx, a, at, {"wheel_x"}), at + ".wheel_x");
-    j.ackermann = m;
-  }
+  if (const YAML::Node a = n["ackermann"])
+    j.ackermann = ReadAckermann(ctx, a, where + ".ackermann");
   if (const YAML::Node a = n["mimic"]) {
     const std::string at = where + ".mimic";
     OnlyKeys(ctx, a, at, {"source", "multiplier", "offset"});
@@ -239,12 +250,7 @@ RoverModel ReadRoverUnguarded(const std::string& text, const std::string& source
   OnlyKeys(ctx, root, "", {"name", "camera", "cam_from_mount", "state", "links", "joints"});
   RoverModel rover;
   rover.name = root["name"] ? AsString(ctx, root["name"], "name") : "rover";
-  const std::string cam = AsString(ctx, Require(ctx, root, "", {"camera"}), "camera");
-  const std::filesystem::path cam_path(cam);
-  rover.camera_file =
-      cam_path.is_absolute()
-          ? cam
-          : (std::filesystem::path(base_dir) / cam_path).lexically_normal().string();
+  rover.camera_file = internal::CameraPath(ctx, root, base_dir);
   rover.cam_from_mount = AsPose(ctx, Require(ctx, root, "", {"cam_from_mount"}), "cam_from_mount");
   const YAML::Node st = Require(ctx, root, "", {"state"});
   if (!st.IsSequence())

@@ -23,5 +23,10 @@ void ReadLinkContents(const YamlCtx& ctx, const YAML::Node& n, const std::string
                       kinematics::Link* link);
 kinematics::Link ReadLink(const YamlCtx& ctx, const YAML::Node& n, const std::string& where);
 kinematics::Joint ReadJoint(const YamlCtx& ctx, const YAML::Node& n, const std::string& where);
+// `ackermann: {source, icr_y, wheel_x}` at key path `at`.
+kinematics::AckermannMimic ReadAckermann(const YamlCtx& ctx, const YAML::Node& a,
+                                         const std::string& at);
+// The file's required `camera` entry, resolved relative to `base_dir` unless absolute.
+std::string CameraPath(const YamlCtx& ctx, const YAML::Node& root, const std::string& base_dir);
 
 }  // namespace optikin::io::internal

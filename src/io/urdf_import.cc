@@ -181,12 +181,7 @@ UrdfImport ImportUnguarded(const std::string& urdf_xml, const std::string& urdf_
   UrdfImport out;
   kinematics::RoverModel& rover = out.rover;
   rover.name = root["name"] ? AsString(ctx, root["name"], "name") : model->getName();
-  const std::string cam = AsString(ctx, Require(ctx, root, "", {"camera"}), "camera");
-  const std::filesystem::path cam_path(cam);
-  rover.camera_file =
-      cam_path.is_absolute()
-          ? cam
-          : (std::filesystem::path(base_dir) / cam_path).lexically_normal().string();
+  rover.camera_file = internal::CameraPath(ctx, root, base_dir);
 
   const urdf::LinkConstSharedPtr urdf_root = model->getRoot();
   if (!urdf_root) throw InputError(urdf_name, "", "no root link");
@@ -234,14 +229,7 @@ UrdfImport ImportUnguarded(const std::string& urdf_xml, const std::string& urdf_
       if (kv.second["zero_offset"])
         joint.zero_offset = AsDouble(ctx, kv.second["zero_offset"], at + ".zero_offset");
       if (const YAML::Node a = kv.second["ackermann"]) {
-        OnlyKeys(ctx, a, at + ".ackermann", {"source", "icr_y", "wheel_x"});
-        kinematics::AckermannMimic m;
-        m.source =
-            AsString(ctx, Require(ctx, a, at + ".ackermann", {"source"}), at + ".ackermann.source");
-        m.icr_y =
-            AsDouble(ctx, Require(ctx, a, at + ".ackermann", {"icr_y"}), at + ".ackermann.icr_y");
-        m.wheel_x = AsDouble(ctx, Require(ctx, a, at + ".ackermann", {"wheel_x"}),
-                             at + ".ackermann.wheel_x");
+        const kinematics::AckermannMimic m = internal::ReadAckermann(ctx, a, at + ".ackermann");
         if (joint.mimic)
           out.warnings.push_back(markers_name + ": joint '" + name +
                                  "': its URDF <mimic> replaced by the Ackermann geometry");
