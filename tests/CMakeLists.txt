@@ -31,7 +31,8 @@ optikin_add_test(optikin_camera_test
   camera/sphere_test.cc)
 set_source_files_properties(camera/camera_models_test.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
-optikin_add_test(optikin_estimate_test estimate/estimate_test.cc estimate/wheel_anchors_test.cc
+optikin_add_test(optikin_estimate_test estimate/estimate_test.cc estimate/kinematics_jacobian_test.cc
+  estimate/wheel_anchors_test.cc
   estimate/marker_layouts_test.cc estimate/consistency_test.cc estimate/wheel_consensus_test.cc
   estimate/smoother_test.cc
   calibrate/calibrator_test.cc)
