@@ -9,6 +9,8 @@ if [ "${1:-}" = "--sanitize" ]; then
   dir="$root/build-asan"
   bash "$root/tools/build.sh" --dir "$dir" --sanitize -- -DOPTIKIN_BUILD_BENCHMARKS=OFF
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:halt_on_error=1
+  # Third-party leaks only, each with why (liburdfdom's on a URDF it refuses).
+  export LSAN_OPTIONS=suppressions="$root/tests/fuzz/lsan.supp":print_suppressions=0
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 else
   dir="$root/build"
