@@ -269,9 +269,7 @@ class RoverBuilder {
   }
 
   // The border square's side [m] of a tag printed as wide as a tag36h11 of size tag_size_.
-  double TagSize() const {
-    return 1.25 * tag_size_ * family_->width_at_border / family_->total_width;
-  }
+  double TagSize() const { return kinematics::TagSizeForPrinted(*family_, 1.25 * tag_size_); }
 
   Draw& d_;
   Draw& f_;

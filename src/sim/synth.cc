@@ -221,7 +221,7 @@ kinematics::RoverModel WithTagFamily(const kinematics::RoverModel& rover,
       if (t.id >= to->num_codes)
         throw UsageError("--tag-family: tag " + std::to_string(t.id) + " on link '" + link.name +
                          "': " + family + " has ids 0 to " + std::to_string(to->num_codes - 1));
-      t.size = kinematics::TagPrintedSize(*from, t.size) * to->width_at_border / to->total_width;
+      t.size = kinematics::TagSizeForPrinted(*to, kinematics::TagPrintedSize(*from, t.size));
       t.family = family;
     }
   }

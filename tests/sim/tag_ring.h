@@ -32,7 +32,7 @@ inline kinematics::RoverModel TagRing(const std::vector<double>& angles_deg,
     kinematics::AprilTagMarker t;
     t.family = family;
     t.id = int(i);
-    t.size = 0.075 * layout->width_at_border / layout->total_width;
+    t.size = kinematics::TagSizeForPrinted(*layout, 0.075);
     t.link_from_tag.t = 0.45 * d;
     const Vec3d z = -d;  // face the camera
     const Vec3d x = z.cross(Vec3d::UnitZ()).norm() > 1e-6

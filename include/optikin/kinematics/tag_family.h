@@ -37,5 +37,9 @@ std::string TagFamilyNames();
 inline double TagPrintedSize(const TagFamilyLayout& f, double size) {
   return size * double(f.total_width) / double(f.width_at_border);
 }
+// The other way: the `size` (border square's side) [m] of a tag printed `printed` m wide.
+inline double TagSizeForPrinted(const TagFamilyLayout& f, double printed) {
+  return printed * double(f.width_at_border) / double(f.total_width);
+}
 
 }  // namespace optikin::kinematics
