@@ -47,7 +47,7 @@ optikin_target_defaults(optikin_io)
 # sim: the synthetic world (renderer, trajectories). The tags' printed cells come from
 # libapriltag through measure (measure/tag_cells.h).
 add_library(optikin_sim STATIC sim/culling.cc sim/renderer.cc sim/scene.cc sim/sensor.cc
-  sim/random_world.cc sim/shading.cc sim/synth.cc sim/texture.cc sim/trajectory.cc)
+  sim/random_world.cc sim/shading.cc sim/synth.cc sim/terrain.cc sim/texture.cc sim/trajectory.cc)
 target_link_libraries(optikin_sim PUBLIC optikin_camera optikin_kinematics optikin_io optikin_measure
                                   PRIVATE Threads::Threads)
 optikin_target_defaults(optikin_sim)

@@ -65,11 +65,13 @@ optikin_add_test(optikin_io_test
 optikin_add_test(optikin_kinematics_test kinematics/rover_model_test.cc)
 
 optikin_add_test(optikin_replay_test replay/metrics_test.cc replay/pipeline_test.cc replay/runner_test.cc
+  replay/rocker_bogie_run_test.cc
   LIBS nlohmann_json::nlohmann_json)
 
 optikin_add_test(optikin_sim_test sim/renderer_test.cc sim/trajectory_test.cc sim/synth_test.cc
-  sim/random_world_test.cc
+  sim/random_world_test.cc sim/rocker_bogie_test.cc
   LIBS apriltag::apriltag apriltag::apriltag-utils)
+target_include_directories(optikin_sim_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
 optikin_add_test(optikin_camera_opencv_test
   camera/kannala_brandt_opencv_test.cc

@@ -39,14 +39,21 @@ kinematics::RoverModel Perturb(const kinematics::RoverModel& nominal, const Pert
             kinematics::RotationAboutAxis(Vec3d::UnitX(), w[0]);
   delta.t = p.cam_translation_mm * 1e-3;
   r.cam_from_mount = delta * nominal.cam_from_mount;
-  auto offset = [&](const char* joint, double deg) {
-    const int j = r.JointIndex(joint);
-    if (j >= 0) r.joints[std::size_t(j)].zero_offset += deg * kPi / 180.0;
-  };
-  offset("front_steer", p.steer_offset_deg);
-  offset("rear_steer", -p.steer_offset_deg);
-  offset("front_axle_roll", p.roll_offset_deg);
-  offset("rear_axle_roll", -p.roll_offset_deg);
+  // Steering joints take +, -, +, ... the steering offset in state order; revolute suspension
+  // joints (axle roll, rockers, bogies) the roll offset likewise.
+  const std::vector<DriveRole> roles = DriveRoles(nominal);
+  double steer_sign = 1, roll_sign = 1;
+  for (std::size_t s = 0; s < roles.size(); ++s) {
+    kinematics::Joint& joint = r.joints[std::size_t(r.JointIndex(r.state_names[s]))];
+    if (roles[s] == DriveRole::kSteering) {
+      joint.zero_offset += steer_sign * p.steer_offset_deg * kPi / 180.0;
+      steer_sign = -steer_sign;
+    } else if (roles[s] == DriveRole::kSuspension &&
+               joint.type == kinematics::JointType::kRevolute) {
+      joint.zero_offset += roll_sign * p.roll_offset_deg * kPi / 180.0;
+      roll_sign = -roll_sign;
+    }
+  }
   return r;
 }
 
@@ -311,6 +318,14 @@ SynthResult Synthesize(const std::string& nominal_rover_file, const SynthOptions
   fs::create_directories(out_dir + "/reference");
   fs::create_directories(out_dir + "/truth");
 
+  RenderOptions ropt = world ? world->render : o.render;
+  ropt.seed = world ? world->render.seed ^ o.seed : o.seed;
+  // The ground where the rover's wheels stand at rest (the default rover's is the default).
+  if (!world) {
+    const double rest = RestGroundZ(nominal.rover, ropt.ground_z);
+    if (std::abs(rest - ropt.ground_z) > 1e-9) ropt.ground_z = rest;
+  }
+  topt.ground_z = ropt.ground_z;
   const Trajectory traj(truth.rover, topt);
   const int n_frames = int(std::floor(topt.duration_s * fps + 1e-9));
   const double frame_period = 1.0 / fps;
@@ -324,8 +339,6 @@ SynthResult Synthesize(const std::string& nominal_rover_file, const SynthOptions
   std::uniform_real_distribution<double> ph(0, 2 * kPi);
   const double p1 = ph(lrng), p2 = ph(lrng);
 
-  RenderOptions ropt = world ? world->render : o.render;
-  ropt.seed = world ? world->render.seed ^ o.seed : o.seed;
   const std::string ext = o.jpeg ? ".jpg" : ".png";
   std::vector<io::CameraFrame> written(static_cast<std::size_t>(n_frames));
   std::atomic<int> next{0}, done{0};

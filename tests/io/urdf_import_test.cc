@@ -71,6 +71,27 @@ TEST(UrdfImport, TheDefaultRoversUrdfIsTheDefaultRover) {
   ExpectSameKinematics(rover, ReadRoverFromString(text, "imported.yaml"));
 }
 
+TEST(UrdfImport, TheRockerBogiesUrdfIsTheRockerBogie) {
+  const UrdfImport im = ImportUrdf(kDir + "rocker_bogie.urdf", kDir + "rocker_bogie_markers.yaml");
+  const kinematics::RoverModel rover =
+      ReadRover(std::string(OPTIKIN_SOURCE_DIR) + "/calib/rocker_bogie.yaml");
+  EXPECT_EQ(im.rover.name, "rocker_bogie");
+  ExpectSameKinematics(rover, im.rover);
+  // The differential came through as a linear mimic, the tilted plates with their rotation.
+  const kinematics::Joint& right =
+      im.rover.joints[std::size_t(im.rover.JointIndex("rocker_right"))];
+  ASSERT_TRUE(right.mimic.has_value());
+  EXPECT_EQ(right.mimic->source, "rocker_left");
+  EXPECT_EQ(right.mimic->multiplier, -1);
+  for (const kinematics::Link& l : rover.links) {
+    const kinematics::Link& m = im.rover.links[std::size_t(im.rover.LinkIndex(l.name))];
+    EXPECT_EQ(m.tags.size(), l.tags.size()) << l.name;
+    ASSERT_EQ(m.boxes.size(), l.boxes.size()) << l.name;
+    for (std::size_t i = 0; i < l.boxes.size(); ++i)
+      EXPECT_LT((m.boxes[i].link_from_box.R - l.boxes[i].link_from_box.R).norm(), 1e-9) << l.name;
+  }
+}
+
 const char* kRocker = R"(<robot name="rocker">
   <link name="body"/>
   <link name="cam"/>

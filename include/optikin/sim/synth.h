@@ -20,8 +20,11 @@ namespace optikin::sim {
 struct Perturbation {
   Vec3d cam_rotation_deg = Vec3d::Zero();    // extra rotation of cam_from_mount about x, y, z
   Vec3d cam_translation_mm = Vec3d::Zero();  // extra translation of cam_from_mount
-  double steer_offset_deg = 0;               // added to front_steer, subtracted from rear_steer
-  double roll_offset_deg = 0;                // added to front_axle_roll, subtracted from rear
+  // Zero offsets, alternating in sign along the state (sim::DriveRoles): +, -, +, ... on the
+  // steering joints (front_steer +, rear_steer -) and on the revolute suspension joints
+  // (front_axle_roll +, rear_axle_roll -; a rocker-bogie's rocker, then its bogies).
+  double steer_offset_deg = 0;
+  double roll_offset_deg = 0;
   bool any() const {
     return cam_rotation_deg.squaredNorm() > 0 || cam_translation_mm.squaredNorm() > 0 ||
            steer_offset_deg != 0 || roll_offset_deg != 0;
