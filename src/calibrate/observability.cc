@@ -21,7 +21,12 @@ void Solver::HoldUnexcited() {
       const bool ref = in.reference.size() == n_ && std::isfinite(in.reference[s]) &&
                        in.reference_sigma.size() == n_ && in.reference_sigma[s] > 0;
       seen.push_back(ref ? in.reference[s] : f.x[s]);
-      if (ref) diff.push_back(f.x[s] - in.reference[s]);
+      // An angle's difference modulo a turn: a start a whole turn away (from a tag's pose) is
+      // the same kinematics, and its offset is the small one.
+      if (ref)
+        diff.push_back(angle_[std::size_t(s)]
+                           ? std::remainder(f.x[s] - in.reference[s], 2 * kPi)
+                           : f.x[s] - in.reference[s]);
     }
     const double range = seen.empty() ? 0
                                       : *std::max_element(seen.begin(), seen.end()) -
@@ -37,7 +42,12 @@ void Solver::HoldUnexcited() {
     if (held_[std::size_t(g)].empty() && !diff.empty()) {
       std::nth_element(diff.begin(), diff.begin() + long(diff.size() / 2), diff.end());
       dz_[s] = diff[diff.size() / 2];
-      for (Frame& f : frames_) f.x[s] -= dz_[s];
+      for (Frame& f : frames_) {
+        f.x[s] -= dz_[s];
+        const CalibrationFrame& in = input_[f.index];
+        if (angle_[std::size_t(s)] && in.reference.size() == n_ && std::isfinite(in.reference[s]))
+          f.x[s] = in.reference[s] + std::remainder(f.x[s] - in.reference[s], 2 * kPi);
+      }
     }
   }
 }
