@@ -24,9 +24,8 @@ void Solver::HoldUnexcited() {
       // An angle's difference modulo a turn: a start a whole turn away (from a tag's pose) is
       // the same kinematics, and its offset is the small one.
       if (ref)
-        diff.push_back(angle_[std::size_t(s)]
-                           ? std::remainder(f.x[s] - in.reference[s], 2 * kPi)
-                           : f.x[s] - in.reference[s]);
+        diff.push_back(angle_[std::size_t(s)] ? std::remainder(f.x[s] - in.reference[s], 2 * kPi)
+                                              : f.x[s] - in.reference[s]);
     }
     const double range = seen.empty() ? 0
                                       : *std::max_element(seen.begin(), seen.end()) -

@@ -270,6 +270,10 @@ void Solver::Solve() {
   so.logging_type = ceres::SILENT;
   ceres::Solve(so, &problem, &summary_);
   iterations_ += int(summary_.iterations.size()) - 1;
+  // A revolute joint's kinematics repeat every turn: an offset that ended a whole turn away (a
+  // large first step from a poor start) is the same calibration as the small one.
+  for (int s = 0; s < n_; ++s)
+    if (angle_[std::size_t(s)]) dz_[s] = std::remainder(dz_[s], 2 * kPi);
 }
 
 Eigen::MatrixXd Solver::Information(double* sum_sq, int* num_residuals, Eigen::MatrixXd* cross) {

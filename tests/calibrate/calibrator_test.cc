@@ -266,6 +266,19 @@ TEST(Calibrate, ExactDataRecoverTheTruthExactly) {
         << Truth().joints[j].name;
 }
 
+TEST(Calibrate, AStartAWholeTurnAwayGivesTheSmallOffset) {
+  // The per-frame estimates a turn away from the readings (as a tag's pose can give): the same
+  // kinematics, and the offset reported is the small one, not 2 pi more.
+  std::vector<CalibrationFrame> frames = Drive({});
+  const int s = Nominal().StateIndex("rear_steer");
+  for (CalibrationFrame& f : frames) f.start[s] = f.reference[s] - 2 * kPi;
+  const CalibrationResult r = Calibrate(Nominal(), frames);
+  const Parameter& p = Find(r, "rear_steer");
+  EXPECT_NEAR(p.after, TrueValue(p), 1e-7);
+  EXPECT_LT(std::abs(r.rover.joints[std::size_t(r.rover.JointIndex("rear_steer"))].zero_offset),
+            kPi);
+}
+
 TEST(Calibrate, NoisyDataLandInsideTheReportedUncertainty) {
   DriveOptions o;
   o.frames = 100;
