@@ -34,7 +34,7 @@ set_source_files_properties(camera/camera_models_test.cc PROPERTIES SKIP_UNITY_B
 optikin_add_test(optikin_estimate_test estimate/estimate_test.cc estimate/kinematics_jacobian_test.cc
   estimate/wheel_anchors_test.cc
   estimate/marker_layouts_test.cc estimate/consistency_test.cc estimate/wheel_consensus_test.cc
-  estimate/smoother_test.cc
+  estimate/smoother_test.cc estimate/rocker_bogie_costs_test.cc
   calibrate/calibrator_test.cc)
 set_source_files_properties(calibrate/calibrator_test.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 # (wheel_consensus_test tests a header of the estimator's own, src/estimate/wheel_consensus.h)

@@ -13,6 +13,7 @@
 #include <map>
 #include <random>
 
+#include "estimate/gradient_check.h"
 #include "estimate/projected.h"
 #include "optikin/core/error.h"
 #include "optikin/estimate/costs.h"
@@ -27,6 +28,7 @@ namespace {
 
 using kinematics::Rigid3d;
 using measure::MeasurementType;
+using testing_projected::ExpectGradientsOk;
 using testing_projected::Project;
 using testing_projected::ProjectOptions;
 using testing_projected::RunDrive;
@@ -59,18 +61,6 @@ std::vector<PointObservation> LinkPoints(int link, const std::vector<double>& x,
     out.push_back(o);
   }
   return out;
-}
-
-// The GradientChecker differentiates numerically by Ridders' method from a first step of
-// 1e-2 |x|; whitened residuals (1 / sigma ~ 1e4 per radian) with a Cauchy loss curve on that
-// scale, so the first step is taken smaller.
-void ExpectGradientsOk(const ceres::CostFunction& cost, std::vector<double*> params) {
-  ceres::NumericDiffOptions nd;
-  nd.ridders_relative_initial_step_size = 1e-5;
-  const std::vector<const ceres::Manifold*>* no_manifolds = nullptr;
-  ceres::GradientChecker checker(&cost, no_manifolds, nd);
-  ceres::GradientChecker::ProbeResults results;
-  EXPECT_TRUE(checker.Probe(params.data(), 1e-6, &results)) << results.error_log;
 }
 
 TEST(Costs, LinkBearingsGradients) {

@@ -510,8 +510,10 @@ TEST(Cli, AKilledOrFullDiskReplayLeavesPartialFilesNeverCompleteLookingOnes) {
   const auto& log = rendered.log;
   const auto& out = rendered.out;
   LoopTheLog(log, 2000);
-  // Killed (SIGKILL: no chance to tidy up): only .partial files, no states.csv.
-  const pid_t pid = StartReplay(log, out, {"--methods", "joint"});
+  // Killed (SIGKILL: no chance to tidy up): only .partial files, no states.csv. A lag of 2
+  // frames: with the default 1000 the states reach the file only in the second half of the run,
+  // and on a loaded machine the run could end before the file was seen growing.
+  const pid_t pid = StartReplay(log, out, {"--methods", "joint", "--smooth-lag", "2"});
   ASSERT_GE(pid, 0);
   const auto partial = out / "joint" / "states.csv.partial";
   for (int i = 0; i < 1200 &&
