@@ -114,6 +114,23 @@ void ReadLinkContents(const YamlCtx& ctx, const YAML::Node& n, const std::string
     if (b["rgb"]) box.rgb = AsRgb(ctx, b["rgb"], at + ".rgb");
     link.boxes.push_back(box);
   });
+  ForEach(ctx, n, "cylinders", w, [&](const YAML::Node& c, const std::string& at) {
+    OnlyKeys(ctx, c, at, {"radius", "length", "pose", "rgb"});
+    kinematics::Cylinder cyl;
+    cyl.radius = AsPositive(ctx, Require(ctx, c, at, {"radius"}), at + ".radius");
+    cyl.length = AsPositive(ctx, Require(ctx, c, at, {"length"}), at + ".length");
+    if (c["pose"]) cyl.link_from_cylinder = AsPose(ctx, c["pose"], at + ".pose");
+    if (c["rgb"]) cyl.rgb = AsRgb(ctx, c["rgb"], at + ".rgb");
+    link.cylinders.push_back(cyl);
+  });
+  ForEach(ctx, n, "spheres", w, [&](const YAML::Node& c, const std::string& at) {
+    OnlyKeys(ctx, c, at, {"radius", "position", "rgb"});
+    kinematics::Sphere sph;
+    sph.radius = AsPositive(ctx, Require(ctx, c, at, {"radius"}), at + ".radius");
+    if (c["position"]) sph.p_in_link = AsVec3(ctx, c["position"], at + ".position", "x, y, z in m");
+    if (c["rgb"]) sph.rgb = AsRgb(ctx, c["rgb"], at + ".rgb");
+    link.spheres.push_back(sph);
+  });
   ForEach(ctx, n, "tags", w, [&](const YAML::Node& t, const std::string& at) {
     OnlyKeys(ctx, t, at, {"family", "id", "size", "pose"});
     kinematics::AprilTagMarker tag;
@@ -162,7 +179,8 @@ void ReadLinkContents(const YamlCtx& ctx, const YAML::Node& n, const std::string
 
 kinematics::Link ReadLink(const YamlCtx& ctx, const YAML::Node& n, const std::string& where) {
   OnlyKeys(ctx, n, where,
-           {"name", "boxes", "tags", "colour_markers", "wheel", "correction_markers"});
+           {"name", "boxes", "cylinders", "spheres", "tags", "colour_markers", "wheel",
+            "correction_markers"});
   kinematics::Link link;
   link.name = AsString(ctx, Require(ctx, n, where, {"name"}), where + ".name");
   ReadLinkContents(ctx, n, where, &link);
@@ -322,6 +340,18 @@ std::string WriteRoverToString(const RoverModel& rover, const std::string& camer
       for (const auto& b : l.boxes)
         s += "      - {size: " + Vec(b.size) + ", pose: " + Pose(b.link_from_box) +
              ", rgb: " + Rgb(b.rgb) + "}\n";
+    }
+    if (!l.cylinders.empty()) {
+      s += "    cylinders:\n";
+      for (const auto& c : l.cylinders)
+        s += "      - {radius: " + FormatDouble(c.radius) + ", length: " + FormatDouble(c.length) +
+             ", pose: " + Pose(c.link_from_cylinder) + ", rgb: " + Rgb(c.rgb) + "}\n";
+    }
+    if (!l.spheres.empty()) {
+      s += "    spheres:\n";
+      for (const auto& c : l.spheres)
+        s += "      - {radius: " + FormatDouble(c.radius) + ", position: " + Vec(c.p_in_link) +
+             ", rgb: " + Rgb(c.rgb) + "}\n";
     }
     if (!l.tags.empty()) {
       s += "    tags:\n";

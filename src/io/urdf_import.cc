@@ -4,6 +4,8 @@
 #include <urdf_parser/urdf_parser.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -68,6 +70,16 @@ struct Context {
   std::map<std::string, std::string> link_name;  // URDF name -> the rover's ("mount" for the root)
 };
 
+// A visual's colour (URDF colours are floats: rounded to 6 digits, so 0.55 stays 0.55).
+std::array<double, 3> Colour(const urdf::Visual& v) {
+  if (!v.material) return {0.5, 0.5, 0.5};
+  const urdf::Color& col = v.material->color;
+  auto channel = [](float level) {
+    return std::clamp(std::round(double(level) * 1e6) / 1e6, 0.0, 1.0);
+  };
+  return {channel(col.r), channel(col.g), channel(col.b)};
+}
+
 void AddLink(const urdf::Link& ul, const std::string& name, Context* c) {
   kinematics::Link link;
   link.name = name;
@@ -80,29 +92,38 @@ void AddLink(const urdf::Link& ul, const std::string& name, Context* c) {
         kinematics::Box b;
         b.size = Vec3d(box.dim.x, box.dim.y, box.dim.z);
         b.link_from_box = FromUrdf(v->origin);
-        if (v->material) {
-          const urdf::Color& col = v->material->color;
-          // (URDF colours are floats: rounded to 6 digits, 0.55 stays 0.55.)
-          auto channel = [](float level) {
-            return std::clamp(std::round(double(level) * 1e6) / 1e6, 0.0, 1.0);
-          };
-          b.rgb = {channel(col.r), channel(col.g), channel(col.b)};
-        }
+        b.rgb = Colour(*v);
         if (b.size.minCoeff() > 0)
           link.boxes.push_back(b);
         else
           c->out->warnings.push_back(who + ": a box with an edge of no length, left out");
         break;
       }
-      case urdf::Geometry::CYLINDER:
-        c->out->warnings.push_back(
-            who +
-            ": a cylinder visual, not drawn or occluding (optikin's shapes are boxes; a "
-            "wheel is given in the markers file)");
+      case urdf::Geometry::CYLINDER: {
+        const auto& cyl = static_cast<const urdf::Cylinder&>(*v->geometry);
+        kinematics::Cylinder k;
+        k.radius = cyl.radius;
+        k.length = cyl.length;
+        k.link_from_cylinder = FromUrdf(v->origin);
+        k.rgb = Colour(*v);
+        if (k.radius > 0 && k.length > 0)
+          link.cylinders.push_back(k);
+        else
+          c->out->warnings.push_back(who + ": a cylinder of no radius or length, left out");
         break;
-      case urdf::Geometry::SPHERE:
-        c->out->warnings.push_back(who + ": a sphere visual, not drawn or occluding");
+      }
+      case urdf::Geometry::SPHERE: {
+        const auto& sph = static_cast<const urdf::Sphere&>(*v->geometry);
+        kinematics::Sphere k;
+        k.radius = sph.radius;
+        k.p_in_link = FromUrdf(v->origin).t;
+        k.rgb = Colour(*v);
+        if (k.radius > 0)
+          link.spheres.push_back(k);
+        else
+          c->out->warnings.push_back(who + ": a sphere of no radius, left out");
         break;
+      }
       case urdf::Geometry::MESH:
         c->out->warnings.push_back(who + ": mesh '" +
                                    static_cast<const urdf::Mesh&>(*v->geometry).filename +
@@ -249,9 +270,18 @@ UrdfImport ImportUnguarded(const std::string& urdf_xml, const std::string& urdf_
       if (it == c.link_name.end())
         throw InputError(markers_name, At(at, kv.first), "no link '" + name + "' in " + urdf_name);
       OnlyKeys(ctx, kv.second, at,
-               {"boxes", "tags", "colour_markers", "wheel", "correction_markers"});
-      internal::ReadLinkContents(ctx, kv.second, at,
-                                 &rover.links[std::size_t(rover.LinkIndex(it->second))]);
+               {"boxes", "cylinders", "spheres", "tags", "colour_markers", "wheel",
+                "correction_markers"});
+      kinematics::Link& link = rover.links[std::size_t(rover.LinkIndex(it->second))];
+      internal::ReadLinkContents(ctx, kv.second, at, &link);
+      // A wheel's own URDF cylinder is the wheel the markers file describes: drawn once, as a
+      // wheel with its tread.
+      if (link.wheel && !link.cylinders.empty()) {
+        out.warnings.push_back(urdf_name + ": link '" + name + "': its " +
+                               std::to_string(link.cylinders.size()) +
+                               " cylinder(s) taken as the wheel the markers file gives");
+        link.cylinders.clear();
+      }
     }
   }
 

@@ -59,6 +59,26 @@ Scene Scene::Build(const kinematics::RoverModel& rover, std::uint64_t seed) {
       p.bound_radius = m.radius;
       prims.push_back(p);
     }
+    for (const auto& c : link.cylinders) {
+      Prim p;
+      p.kind = Kind::kCylinder;
+      p.link = int(l);
+      p.link_from_prim = c.link_from_cylinder;
+      p.half = Vec3d(c.radius, 0.5 * c.length, 0);
+      p.albedo = Vec3d(c.rgb[0], c.rgb[1], c.rgb[2]);
+      p.bound_radius = std::hypot(p.half[0], p.half[1]);
+      prims.push_back(p);
+    }
+    for (const auto& c : link.spheres) {
+      Prim p;
+      p.kind = Kind::kSphere;
+      p.link = int(l);
+      p.link_from_prim.t = c.p_in_link;
+      p.half = Vec3d(c.radius, 0, 0);
+      p.albedo = Vec3d(c.rgb[0], c.rgb[1], c.rgb[2]);
+      p.bound_radius = c.radius;
+      prims.push_back(p);
+    }
     if (link.wheel) {
       Prim p;
       p.kind = Kind::kWheel;

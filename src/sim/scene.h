@@ -1,6 +1,6 @@
-// The rover as the renderer draws it: one primitive per box, tag, colour marker and wheel of
-// the rover file, fixed on its link (scene building), and how a ray meets each in the
-// primitive's own frame (ray casting). Tags are drawn from libapriltag's own tag36h11 bit
+// The rover as the renderer draws it: one primitive per box, cylinder, sphere, tag, colour
+// marker and wheel of the rover file, fixed on its link (scene building), and how a ray meets each
+// in the primitive's own frame (ray casting). Tags are drawn from libapriltag's own tag36h11 bit
 // patterns; wheels are textured cylinders with grousers and their correction markers.
 #pragma once
 
@@ -21,15 +21,15 @@ using kinematics::Rigid3d;
 constexpr double kEps = 1e-7;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-enum class Kind : std::uint8_t { kBox, kWheel, kTag, kDisc };
+enum class Kind : std::uint8_t { kBox, kWheel, kTag, kDisc, kCylinder, kSphere };
 
 // A drawable primitive, fixed on a link.
 struct Prim {
   Kind kind = Kind::kBox;
   int link = 0;
   Rigid3d link_from_prim;
-  Vec3d half =
-      Vec3d::Zero();  // box: half sizes; wheel: (half width, radius); tag: (half extent, cell)
+  Vec3d half = Vec3d::Zero();  // box: half sizes; wheel: (half width, radius); tag: (half extent,
+                               // cell); cylinder: (radius, half length); sphere: (radius)
   Vec3d albedo = Vec3d::Constant(0.5);
   int tag = -1;             // index into tag bit images
   int wheel = -1;           // index into the rover's wheel links
@@ -157,6 +157,57 @@ inline bool Scene::IntersectLocal(const Prim& p, const Placed& pl, std::size_t i
       if constexpr (shade) {
         hit->n = pl.mount_from_prim.R.col(2);
         hit->key = (std::uint32_t(index + 1) << 8) | feature;
+      }
+      return true;
+    }
+    case Kind::kCylinder: {  // about z, capped
+      const double r = p.half[0], hl = p.half[1];
+      double best = tmax;
+      int face = -1;  // 0 side, 1 cap
+      const double a = d[0] * d[0] + d[1] * d[1];
+      if (a > 1e-18) {
+        const double b = o[0] * d[0] + o[1] * d[1];
+        const double c = o[0] * o[0] + o[1] * o[1] - r * r;
+        const double disc = b * b - a * c;
+        if (disc >= 0) {
+          const double t = (-b - std::sqrt(disc)) / a;  // the near side (the far one is behind)
+          if (t > kEps && t < best && std::abs(o[2] + t * d[2]) <= hl) {
+            best = t;
+            face = 0;
+          }
+        }
+      }
+      if (std::abs(d[2]) > 1e-15) {
+        const double t = ((o[2] > 0 ? hl : -hl) - o[2]) / d[2];
+        const double x = o[0] + t * d[0], y = o[1] + t * d[1];
+        if (t > kEps && t < best && x * x + y * y <= r * r) {
+          best = t;
+          face = 1;
+        }
+      }
+      if (face < 0) return false;
+      hit->t = best;
+      if constexpr (shade) {
+        const Vec3d q = o + best * d;
+        const Vec3d n =
+            face == 0 ? Vec3d(q[0], q[1], 0).normalized() : Vec3d(0, 0, q[2] > 0 ? 1.0 : -1.0);
+        hit->n = pl.mount_from_prim.R * n;
+        hit->albedo = p.albedo;
+        hit->key = (std::uint32_t(index + 1) << 8) | std::uint32_t(face);
+      }
+      return true;
+    }
+    case Kind::kSphere: {
+      const double r = p.half[0];
+      const double b = o.dot(d), c = o.squaredNorm() - r * r, disc = b * b - c;
+      if (!(disc >= 0)) return false;
+      const double t = -b - std::sqrt(disc);
+      if (!(t > kEps) || !(t < tmax)) return false;
+      hit->t = t;
+      if constexpr (shade) {
+        hit->n = pl.mount_from_prim.R * (o + t * d).normalized();
+        hit->albedo = p.albedo;
+        hit->key = std::uint32_t(index + 1) << 8;
       }
       return true;
     }

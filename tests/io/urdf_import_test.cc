@@ -106,6 +106,48 @@ const char* kRocker = R"(<robot name="rocker">
     <mimic joint="rocker_l" multiplier="-1" offset="0.01"/></joint>
 </robot>)";
 
+TEST(UrdfImport, CylindersAndSpheresAreDrawnAndAWheelsCylinderIsTheWheel) {
+  const char* urdf = R"(<robot name="shapes">
+  <link name="body">
+    <visual><origin xyz="0 0.1 -0.2" rpy="1.5707963267948966 0 0"/>
+      <geometry><cylinder radius="0.02" length="0.3"/></geometry>
+      <material name="m"><color rgba="0.2 0.3 0.4 1"/></material></visual>
+    <visual><origin xyz="0.1 0 -0.1"/><geometry><sphere radius="0.05"/></geometry></visual>
+  </link>
+  <link name="cam"/>
+  <link name="wheel"><visual><geometry><cylinder radius="0.1" length="0.05"/></geometry></visual></link>
+  <joint name="cam_fixed" type="fixed"><parent link="body"/><child link="cam"/>
+    <origin rpy="3.141592653589793 0 0"/></joint>
+  <joint name="spin" type="continuous"><parent link="body"/><child link="wheel"/>
+    <origin xyz="0.3 0 -0.3"/><axis xyz="-1 0 0"/></joint>
+</robot>)";
+  const UrdfImport im = ImportUrdfFromStrings(
+      urdf, "shapes.urdf",
+      "camera: cam.yaml\ncamera_link: cam\nlinks:\n  wheel: {wheel: {radius: 0.1, width: 0.05}}\n",
+      "markers.yaml");
+  const kinematics::Link& body = im.rover.links[std::size_t(im.rover.LinkIndex("mount"))];
+  ASSERT_EQ(body.cylinders.size(), 1u);
+  EXPECT_EQ(body.cylinders[0].radius, 0.02);
+  EXPECT_EQ(body.cylinders[0].length, 0.3);
+  EXPECT_NEAR(body.cylinders[0].rgb[1], 0.3, 1e-9);
+  // URDF's cylinder is about its z: turned by the visual's roll onto the link's y.
+  EXPECT_LT((body.cylinders[0].link_from_cylinder.R.col(2) - Vec3d(0, -1, 0)).norm(), 1e-12);
+  ASSERT_EQ(body.spheres.size(), 1u);
+  EXPECT_LT((body.spheres[0].p_in_link - Vec3d(0.1, 0, -0.1)).norm(), 1e-12);
+  const kinematics::Link& wheel = im.rover.links[std::size_t(im.rover.LinkIndex("wheel"))];
+  EXPECT_TRUE(wheel.cylinders.empty()) << "the wheel is drawn as the wheel, once";
+  ASSERT_TRUE(wheel.wheel.has_value());
+  // Written and read back: the same shapes.
+  const kinematics::RoverModel back =
+      ReadRoverFromString(WriteRoverToString(im.rover, "cam.yaml"), "shapes.yaml");
+  const kinematics::Link& b = back.links[std::size_t(back.LinkIndex("mount"))];
+  ASSERT_EQ(b.cylinders.size(), 1u);
+  ASSERT_EQ(b.spheres.size(), 1u);
+  EXPECT_LT((b.cylinders[0].link_from_cylinder.R - body.cylinders[0].link_from_cylinder.R).norm(),
+            1e-12);
+  EXPECT_EQ(b.spheres[0].radius, 0.05);
+}
+
 TEST(UrdfImport, AMimicFollowsItsSourceLinearly) {
   const UrdfImport im = ImportUrdfFromStrings(
       kRocker, "rocker.urdf", "camera: cam.yaml\ncamera_link: cam\n", "markers.yaml");

@@ -110,6 +110,45 @@ TEST(Renderer, ColourMarkersLandWhereTheModelsProjectThem) {
   EXPECT_GE(checked, 6) << "too few markers visible to test";
 }
 
+TEST(Renderer, CylindersAndSpheresAreDrawnAndHideWhatIsBehindThem) {
+  io::RoverSetup s = io::ReadRoverSetup(kRover);
+  kinematics::Sphere ball;
+  ball.p_in_link = Vec3d(-0.05, 0.55, -0.30);
+  ball.radius = 0.03;
+  ball.rgb = {0.9, 0.1, 0.1};
+  kinematics::Cylinder post;  // lying along the mount's x
+  post.link_from_cylinder.t = Vec3d(0.12, 0.55, -0.30);
+  post.link_from_cylinder.R = kinematics::RotationAboutAxis(Vec3d::UnitY(), kPi / 2);
+  post.radius = 0.02;
+  post.length = 0.12;
+  post.rgb = {0.1, 0.2, 0.9};
+  s.rover.links[0].spheres.push_back(ball);
+  s.rover.links[0].cylinders.push_back(post);
+  const Renderer r(s.rover, s.camera, Clean());
+  const std::vector<double> q(std::size_t(s.rover.num_states()), 0.0);
+  const Image im = r.Render(q.data(), {}, {}, 0);
+  auto pixel_at = [&](const Vec3d& p_in_mount) {
+    Vec2d uv;
+    EXPECT_TRUE(s.camera.Project(s.rover.cam_from_mount * p_in_mount, &uv));
+    const std::uint8_t* px = im.at(int(std::lround(uv[0])), int(std::lround(uv[1])));
+    return Vec3d(px[0], px[1], px[2]);
+  };
+  const Vec3d red = pixel_at(ball.p_in_link);
+  EXPECT_GT(red[0], 2 * red[1]) << red.transpose();
+  EXPECT_GT(red[0], 2 * red[2]) << red.transpose();
+  for (const double x : {0.08, 0.12, 0.16}) {  // along the cylinder's length
+    const Vec3d blue = pixel_at(Vec3d(x, 0.55, -0.30));
+    EXPECT_GT(blue[2], 2 * blue[0]) << x << ": " << blue.transpose();
+  }
+  const Vec3d ground = pixel_at(Vec3d(0.12, 0.55 + 0.05, -0.36));  // beside the cylinder
+  EXPECT_LT(std::abs(ground[2] - ground[0]), 30) << ground.transpose();
+  // The ground behind the sphere is hidden from the camera; beside it, seen.
+  const Vec3d behind = ball.p_in_link * (0.36 / 0.30), beside = behind + Vec3d(-0.1, 0, 0);
+  const std::vector<bool> seen = r.Visible(q.data(), {behind, beside});
+  EXPECT_FALSE(seen[0]);
+  EXPECT_TRUE(seen[1]);
+}
+
 TEST(Renderer, TagCornersLandWhereTheModelsProjectThem) {
   const io::RoverSetup s = io::ReadRoverSetup(kRover);
   const Renderer r(s.rover, s.camera, Clean());

@@ -95,13 +95,32 @@ struct Box {
   std::array<double, 3> rgb = {0.5, 0.5, 0.5};
 };
 
+// A capped cylinder drawn by the renderer, about its pose's z axis (URDF's convention) and
+// centred on its pose's origin: an arm, a mast, an actuator. Not a wheel (WheelCylinder).
+struct Cylinder {
+  Rigid3d link_from_cylinder;
+  double radius = 0;  // [m]
+  double length = 0;  // [m] along z
+  std::array<double, 3> rgb = {0.5, 0.5, 0.5};
+};
+
+// A sphere drawn by the renderer.
+struct Sphere {
+  Vec3d p_in_link = Vec3d::Zero();  // centre
+  double radius = 0;                // [m]
+  std::array<double, 3> rgb = {0.5, 0.5, 0.5};
+};
+
 struct Link {
   std::string name;
   std::vector<AprilTagMarker> tags;
   std::vector<ColourMarker> colour_markers;
   std::optional<WheelCylinder> wheel;
   std::vector<CorrectionMarker> correction_markers;
+  // The shapes drawn (and hiding what lies behind them): boxes, cylinders, spheres.
   std::vector<Box> boxes;
+  std::vector<Cylinder> cylinders;
+  std::vector<Sphere> spheres;
 };
 
 struct RoverModel {
