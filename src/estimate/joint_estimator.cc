@@ -336,9 +336,9 @@ struct JointEstimator::Impl {
       // The rotation each wheel's tracks imply, and the one the other wheels imply for it.
       const std::map<int, double> implied =
           ImpliedRotations(rover, at_prev, at_guess, tracks, opt.min_flow_tracks_per_wheel);
-      const std::map<int, double> others = opt.wheel_consensus
-                                               ? ConsensusRotations(rover, at_guess, implied)
-                                               : std::map<int, double>();
+      const std::map<int, double> others =
+          opt.wheel_consensus ? ConsensusRotations(rover, at_prev, at_guess, implied)
+                              : std::map<int, double>();
       // Per wheel: with the others (within a third of the tread's pattern, a grouser spacing,
       // of the rotation they imply), or against them (a whole number of spacings off it, within
       // a fifth of a spacing and a tenth of that rotation: a lock onto the pattern at another

@@ -39,6 +39,7 @@ std::map<int, double> ImpliedRotations(const kinematics::RoverModel& rover,
 }
 
 std::map<int, double> ConsensusRotations(const kinematics::RoverModel& rover,
+                                         const KinematicsJacobian& at_prev,
                                          const KinematicsJacobian& at_guess,
                                          const std::map<int, double>& implied) {
   std::map<int, double> out;
@@ -47,6 +48,7 @@ std::map<int, double> ConsensusRotations(const kinematics::RoverModel& rover,
     int joint;
     double share;    // rolling speed per unit body speed
     double forward;  // rolling speed [m] per radian of the joint
+    double parent;   // its parent's turn about the axle [rad, the joint's sense]
   };
   std::vector<Wheel> wheels;
   std::vector<Eigen::RowVector3d> rows;
@@ -63,7 +65,11 @@ std::map<int, double> ConsensusRotations(const kinematics::RoverModel& rover,
         Eigen::RowVector3d(lateral.x(), lateral.y(), -p.y() * lateral.x() + p.x() * lateral.y()));
     // A positive angle about -x rolls the wheel forward, along its link's +y.
     const double sense = rover.joints[j].axis[0] < 0 ? 1.0 : -1.0;
-    wheels.push_back({int(j), 0, sense * rover.links[std::size_t(l)].wheel->radius});
+    const int parent = rover.joint_parent_link[j];
+    wheels.push_back(
+        {int(j), 0, sense * rover.links[std::size_t(l)].wheel->radius,
+         kinematics::ParentTurnAboutAxis(rover, int(j), at_prev.mount_from_link(parent),
+                                         at_guess.mount_from_link(parent))});
   }
   if (wheels.size() < 3) return out;
   // The motion (vx, vy, omega) with no wheel slipping sideways: the least singular vector.
@@ -90,13 +96,13 @@ std::map<int, double> ConsensusRotations(const kinematics::RoverModel& rover,
     for (const Wheel& o : wheels) {
       const auto it = implied.find(o.joint);
       if (o.joint == w.joint || it == implied.end() || std::abs(o.share) < 0.2 * largest) continue;
-      speeds.push_back(it->second * o.forward / o.share);
+      speeds.push_back((it->second + o.parent) * o.forward / o.share);
     }
     if (speeds.size() < 2) continue;
     std::sort(speeds.begin(), speeds.end());
     const std::size_t k = speeds.size();
     const double body = k % 2 ? speeds[k / 2] : 0.5 * (speeds[k / 2 - 1] + speeds[k / 2]);
-    out[w.joint] = body * w.share / w.forward;
+    out[w.joint] = body * w.share / w.forward - w.parent;
   }
   return out;
 }

@@ -29,8 +29,11 @@ std::map<int, double> ImpliedRotations(const kinematics::RoverModel& rover,
 // Per wheel joint of `implied`: the rotation the other wheels' imply for it (leave one out: the
 // median body speed over the others, each wheel's rolling speed divided by its share of it),
 // when at least two others roll at a share of at least a fifth of the largest. Ground plane:
-// the mount's xy plane; wheel positions and headings at `at_guess`.
+// the mount's xy plane; wheel positions and headings at `at_guess`. A wheel turns in the world
+// by its rolling; its joint by that less what its parent link turned about the axle from
+// `at_prev` to `at_guess` (a bogie or a rocker pitching over a rock).
 std::map<int, double> ConsensusRotations(const kinematics::RoverModel& rover,
+                                         const KinematicsJacobian& at_prev,
                                          const KinematicsJacobian& at_guess,
                                          const std::map<int, double>& implied);
 

@@ -276,10 +276,11 @@ UrdfImport ImportUnguarded(const std::string& urdf_xml, const std::string& urdf_
       internal::ReadLinkContents(ctx, kv.second, at, &link);
       // A wheel's own URDF cylinder is the wheel the markers file describes: drawn once, as a
       // wheel with its tread.
-      if (link.wheel && !link.cylinders.empty()) {
-        out.warnings.push_back(urdf_name + ": link '" + name + "': its " +
-                               std::to_string(link.cylinders.size()) +
-                               " cylinder(s) taken as the wheel the markers file gives");
+      if (link.wheel) {
+        for (std::size_t k = 0; k < link.cylinders.size(); ++k)
+          out.warnings.push_back(urdf_name + ": link '" + name +
+                                 "': a cylinder visual, taken as the wheel the markers file "
+                                 "gives (drawn once, with its tread)");
         link.cylinders.clear();
       }
     }

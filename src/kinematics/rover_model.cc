@@ -128,4 +128,13 @@ std::string RoverModel::Finalize() {
   return "";
 }
 
+double ParentTurnAboutAxis(const RoverModel& model, int j, const Rigid3d& parent_before,
+                           const Rigid3d& parent_after) {
+  const Joint& joint = model.joints[std::size_t(j)];
+  const Vec3d axis = parent_after.R * joint.parent_from_joint.R * joint.axis;
+  const double turn =
+      AngleAxisFromRotation(Mat3d(parent_after.R * parent_before.R.transpose())).dot(axis);
+  return std::abs(turn) > 1e-12 ? turn : 0.0;
+}
+
 }  // namespace optikin::kinematics

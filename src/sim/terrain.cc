@@ -44,14 +44,20 @@ double Terrain::HeightAt(double x, double y) const {
 }
 
 double Terrain::WheelCentreHeight(double x, double y, double dx, double dy, double radius) const {
-  double best = radius;
-  constexpr int kSamples = 9;
+  // Each point along the wheel's plane holds the centre at its height plus the wheel's circle
+  // above it; the centre rests on the highest. A soft maximum (over 17 points, on a scale of
+  // kSoft) keeps the result smooth as the contact passes from one point to the next, less its
+  // value on flat ground, so that flat ground holds the centre exactly one radius up.
+  constexpr int kSamples = 17;
+  constexpr double kSoft = 0.002;  // [m]
+  double sum = 0, flat = 0;
   for (int i = 0; i < kSamples; ++i) {
     const double s = radius * 0.95 * (2.0 * i / (kSamples - 1) - 1);
-    const double h = HeightAt(x + s * dx, y + s * dy);
-    if (h > 0) best = std::max(best, h + std::sqrt(radius * radius - s * s));
+    const double arc = std::sqrt(radius * radius - s * s) - radius;  // <= 0
+    sum += std::exp((HeightAt(x + s * dx, y + s * dy) + arc) / kSoft);
+    flat += std::exp(arc / kSoft);
   }
-  return best;
+  return radius + kSoft * (std::log(sum) - std::log(flat));
 }
 
 }  // namespace optikin::sim

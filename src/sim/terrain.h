@@ -31,7 +31,8 @@ class Terrain {
   double HeightAt(double x, double y) const;
   // How high above the plane a wheel of `radius` must have its centre to rest on the terrain,
   // rolling in the world direction (dx, dy) (unit) with its centre over (x, y): the highest
-  // contact along the wheel's plane.
+  // contact along the wheel's plane (a smooth maximum, within a few mm; exactly `radius` on
+  // flat ground).
   double WheelCentreHeight(double x, double y, double dx, double dy, double radius) const;
 
   const std::vector<Rock>& rocks() const { return rocks_; }

@@ -125,6 +125,9 @@ Vec3d AxisInMount(const kinematics::RoverModel& r, const std::vector<kinematics:
          r.joints[j].axis;
 }
 
+// [s] The time constant of the suspension's response to the terrain.
+constexpr double kSuspensionLag_s = 0.06;
+
 // The generic drivers of a rover's steering and suspension joints.
 struct SteerRef {
   int state;
@@ -266,7 +269,7 @@ Trajectory::Trajectory(const kinematics::RoverModel& rover, const TrajectoryOpti
 
   // Wheels: links with a wheel cylinder whose joint is a state.
   struct WheelRef {
-    int state, knuckle, link;  // the wheel's state, the link it spins on (its heading), its link
+    int state, knuckle, link, joint;  // its state, the link it spins on (its heading), its link
     double radius;
   };
   std::vector<WheelRef> wheels;
@@ -274,8 +277,8 @@ Trajectory::Trajectory(const kinematics::RoverModel& rover, const TrajectoryOpti
     const int child = rover.joint_child_link[j];
     const int s = rover.joint_state_index[j];
     if (s >= 0 && rover.links[std::size_t(child)].wheel)
-      wheels.push_back(
-          {s, rover.joint_parent_link[j], child, rover.links[std::size_t(child)].wheel->radius});
+      wheels.push_back({s, rover.joint_parent_link[j], child, int(j),
+                        rover.links[std::size_t(child)].wheel->radius});
   }
   std::vector<double> zero(std::size_t(num_states_), 0.0);
   std::vector<kinematics::Rigid3d> rest;
@@ -370,7 +373,10 @@ Trajectory::Trajectory(const kinematics::RoverModel& rover, const TrajectoryOpti
     if (s < 0) throw UsageError("trajectory: no wheel state '" + name + "' to start");
     q[std::size_t(s)] = angle;
   }
-  std::vector<kinematics::Rigid3d> poses;
+  std::vector<kinematics::Rigid3d> poses, prev_poses;
+  std::vector<double> rest_target = q;  // where the terrain would hold the suspension
+  std::vector<char> is_suspension(q.size(), 0);
+  for (const SuspensionRef& r : suspension) is_suspension[std::size_t(r.state)] = 1;
   for (int k = 0; k < n; ++k) {
     const double t = k * dt_;
     double delta, v;
@@ -397,8 +403,18 @@ Trajectory::Trajectory(const kinematics::RoverModel& rover, const TrajectoryOpti
     for (const SteerRef& r : steers)
       q[std::size_t(r.state)] =
           std::clamp(r.sign * std::atan2(kappa * r.y, 1 + kappa * r.x), r.lo, r.hi);
+    // The suspension follows where the terrain would hold it with the lag of a rover's mass on
+    // its suspension (a first-order response, kSuspensionLag_s), not in one step of the
+    // sampling: a rocker does not jump when a wheel's contact passes from one rock to the next.
     const GroundPose& g = grounds_[std::size_t(k)];
-    solver.Solve(g, &q);
+    for (std::size_t i = 0; i < q.size(); ++i)
+      if (!is_suspension[i]) rest_target[i] = q[i];
+    solver.Solve(g, &rest_target);
+    const double follow = k == 0 ? 1.0 : dt_ / (kSuspensionLag_s + dt_);
+    for (const SuspensionRef& r : suspension)
+      if (!o.excite_all)
+        q[std::size_t(r.state)] +=
+            follow * (rest_target[std::size_t(r.state)] - q[std::size_t(r.state)]);
     // Rigid-body motion of the mount: forward speed v, yaw rate from the steering.
     const double omega = v * std::tan(delta) / half_base;
     if (k > 0) {
@@ -407,9 +423,16 @@ Trajectory::Trajectory(const kinematics::RoverModel& rover, const TrajectoryOpti
         const kinematics::Rigid3d& p = poses[std::size_t(w.knuckle)];
         const Vec3d vel(-omega * p.t[1], v + omega * p.t[0], 0);  // V + omega z x p
         const double rolling = vel.dot(p.R.col(1));
-        q[std::size_t(w.state)] += rolling / w.radius * dt_;
+        // The wheel turns in the world by its rolling; its joint by that less what the link it
+        // spins on turned about the axle (a bogie or a rocker pitching over a rock).
+        q[std::size_t(w.state)] +=
+            rolling / w.radius * dt_ -
+            kinematics::ParentTurnAboutAxis(rover, w.joint, prev_poses[std::size_t(w.knuckle)], p);
       }
+    } else {
+      kinematics::ForwardKinematics(rover, q.data(), &poses);
     }
+    prev_poses = poses;
     std::copy(q.begin(), q.end(), states_.begin() + std::ptrdiff_t(k) * num_states_);
   }
 }

@@ -51,16 +51,44 @@ TEST(WheelConsensus, TheOthersSayHowFarEachWheelTurned) {
     KinematicsJacobian kin(r);
     kin.Update(q.data());
     const std::map<int, double> truth = RollingWheels(steer, 0.02);
-    const std::map<int, double> others = ConsensusRotations(r, kin, truth);
+    const std::map<int, double> others = ConsensusRotations(r, kin, kin, truth);
     ASSERT_EQ(others.size(), 4u);
     for (const auto& [j, angle] : truth) EXPECT_NEAR(others.at(j), angle, 1e-9) << j;
     // One wheel a grouser off: the others still say where it is, and it is not among theirs.
     std::map<int, double> locked = truth;
     const int fl = r.JointIndex("wheel_fl");
     locked[fl] -= 2 * kPi / 16;
-    const std::map<int, double> again = ConsensusRotations(r, kin, locked);
+    const std::map<int, double> again = ConsensusRotations(r, kin, kin, locked);
     EXPECT_NEAR(again.at(fl), truth.at(fl), 1e-9);
   }
+}
+
+TEST(WheelConsensus, AWheelOnAPitchingBogieTurnsByItsRollingLessTheBogiesTurn) {
+  // The rocker-bogie driving straight while its left bogie pitches by 0.05 rad: each wheel turns
+  // in the world by its rolling; the joints of the wheels on that bogie by 0.05 rad less.
+  const kinematics::RoverModel r =
+      io::ReadRover(std::string(OPTIKIN_SOURCE_DIR) + "/calib/rocker_bogie.yaml");
+  std::vector<double> q0(std::size_t(r.num_states()), 0.0), q1 = q0;
+  q1[std::size_t(r.StateIndex("bogie_left"))] = 0.05;
+  KinematicsJacobian before(r), after(r);
+  before.Update(q0.data());
+  after.Update(q1.data());
+  const double rolled = 0.02 / 0.09;  // 2 cm on wheels of 9 cm
+  std::map<int, double> truth;
+  for (const char* name :
+       {"wheel_fl", "wheel_fr", "wheel_ml", "wheel_mr", "wheel_rl", "wheel_rr"}) {
+    const int j = r.JointIndex(name), parent = r.joint_parent_link[std::size_t(j)];
+    const double turn = kinematics::ParentTurnAboutAxis(r, j, before.mount_from_link(parent),
+                                                        after.mount_from_link(parent));
+    const bool on_bogie = std::string(name) == "wheel_ml" || std::string(name) == "wheel_rl";
+    // The joint axis is -x, the bogie turns about +x: its turn is -0.05 in the joint's sense.
+    EXPECT_NEAR(turn, on_bogie ? -0.05 : 0.0, 1e-9) << name;
+    truth[j] = rolled - turn;
+  }
+  const std::map<int, double> others = ConsensusRotations(r, before, after, truth);
+  ASSERT_EQ(others.size(), 6u);
+  for (const auto& [j, angle] : truth)
+    EXPECT_NEAR(others.at(j), angle, 1e-3) << r.joints[std::size_t(j)].name;
 }
 
 // A drive in which the front-left wheel's tracks always match its tread a grouser behind (one

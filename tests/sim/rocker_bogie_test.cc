@@ -100,8 +100,9 @@ TEST(RockerBogie, AWheelRestsOnARockByItsHighestContact) {
   EXPECT_EQ(ground.HeightAt(0.1, 0), 0);
   EXPECT_NEAR(ground.HeightAt(0.05, 0), 0.025, 1e-15);
   // Over flat ground the centre is one radius up; over the rock's top, the rock's height more.
+  // (A smooth maximum: within a few mm of the highest contact, exact on flat ground.)
   EXPECT_NEAR(ground.WheelCentreHeight(1, 1, 0, 1, 0.09), 0.09, 1e-15);
-  EXPECT_NEAR(ground.WheelCentreHeight(0, 0, 0, 1, 0.09), 0.14, 1e-15);
+  EXPECT_NEAR(ground.WheelCentreHeight(0, 0, 0, 1, 0.09), 0.14, 0.003);
   // Ahead of the rock, the wheel's front already touches it and it is raised.
   EXPECT_GT(ground.WheelCentreHeight(0, -0.08, 0, 1, 0.09), 0.09 + 1e-3);
   // Rocks along a path lie on its tracks, and a zero scale lays none.
@@ -111,6 +112,59 @@ TEST(RockerBogie, AWheelRestsOnARockByItsHighestContact) {
   ASSERT_GE(laid.rocks().size(), 10u);
   for (const Rock& k : laid.rocks()) EXPECT_NEAR(std::abs(k.x), 0.3, 0.1);
   EXPECT_TRUE(Terrain::AlongPath(path, {-0.3, 0.3}, 0, 5).rocks().empty());
+}
+
+TEST(RockerBogie, TheSuspensionMovesSmoothly) {
+  // A rover's mass on its suspension: no jump of the rockers or bogies from one 5 ms sample to
+  // the next, whatever the rocks (a jump of 1.3 deg made every wheel's flow fail at once).
+  const kinematics::RoverModel& r = RockerBogie();
+  const Trajectory t(r, PresetOptions("dataset1", 1));
+  double worst = 0;
+  std::vector<double> prev = t.StateAt(0);
+  for (double s = 0.005; s <= t.duration_s(); s += 0.005) {
+    const std::vector<double> q = t.StateAt(s);
+    for (const char* name : {"rocker_left", "bogie_left", "bogie_right"}) {
+      const std::size_t i = std::size_t(r.StateIndex(name));
+      worst = std::max(worst, std::abs(q[i] - prev[i]));
+    }
+    prev = q;
+  }
+  EXPECT_LT(RadToDeg(worst), 0.5);  // (steep rocks move a rocker at up to ~70 deg/s)
+}
+
+TEST(RockerBogie, AWheelTurnsInTheWorldByItsRollingWhileItsBogiePitches) {
+  // The calibration drive sweeps the bogies: the middle wheel's turn in the world about its axle
+  // (its pose from the forward kinematics, the bogie's pitch included) is its rolling distance
+  // over its radius, sample by sample; its joint angle alone is not.
+  const kinematics::RoverModel& r = RockerBogie();
+  TrajectoryOptions o = PresetOptions("calibration", 1);
+  o.duration_s = 20;
+  const Trajectory t(r, o);
+  const int l = r.LinkIndex("wheel_ml"), s = r.StateIndex("wheel_ml");
+  const int knuckle = r.joint_parent_link[std::size_t(r.JointIndex("wheel_ml"))];
+  std::vector<kinematics::Rigid3d> p0, p1;
+  double world = 0, rolled = 0, joint = 0, world_off = 0, joint_off = 0;
+  for (double x = 0.005; x <= t.duration_s(); x += 0.005) {
+    const std::vector<double> qa = t.StateAt(x - 0.005), qb = t.StateAt(x);
+    kinematics::ForwardKinematics(r, qa.data(), &p0);
+    kinematics::ForwardKinematics(r, qb.data(), &p1);
+    const Vec3d axle = -p1[std::size_t(l)].R.col(0);  // the joint's axis, -x
+    world += kinematics::AngleAxisFromRotation(
+                 Mat3d(p1[std::size_t(l)].R * p0[std::size_t(l)].R.transpose()))
+                 .dot(axle);
+    // The mount moves ds along its y and yaws by dh: the knuckle's point c by (-dh c_y, ds +
+    // dh c_x), rolled along the wheel's heading.
+    const GroundPose g0 = t.GroundAt(x - 0.005), g1 = t.GroundAt(x);
+    const double ds = std::hypot(g1.x - g0.x, g1.y - g0.y), dh = g1.heading - g0.heading;
+    const Vec3d c = p1[std::size_t(knuckle)].t;
+    rolled += Vec3d(-dh * c[1], ds + dh * c[0], 0).dot(p1[std::size_t(knuckle)].R.col(1)) / 0.09;
+    joint += qb[std::size_t(s)] - qa[std::size_t(s)];
+    world_off = std::max(world_off, std::abs(world - rolled));
+    joint_off = std::max(joint_off, std::abs(joint - rolled));
+  }
+  EXPECT_GT(rolled, 10);
+  EXPECT_LT(world_off, 0.01);
+  EXPECT_GT(joint_off, 0.1) << "the bogie's swing is not in the joint alone";
 }
 
 TEST(RockerBogie, TheCalibrationDriveSweepsEveryJoint) {

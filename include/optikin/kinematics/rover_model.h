@@ -148,6 +148,12 @@ struct RoverModel {
   std::string Finalize();
 };
 
+// How far joint j's parent link turned about the joint's axis between two of its poses (mount
+// frame) [rad, in the joint's sense]: a wheel turns in the world by its rolling alone, so its
+// joint angle loses what its bogie or rocker pitched about the axle. 0 below 1e-12.
+double ParentTurnAboutAxis(const RoverModel& model, int j, const Rigid3d& parent_before,
+                           const Rigid3d& parent_after);
+
 // Physical value of joint j (state + zero offset, or the Ackermann or linear function of its
 // source's physical value, + its own zero offset).
 template <typename T>
