@@ -136,6 +136,13 @@ std::map<int, std::pair<bool, bool>> ConsensusVerdicts(const kinematics::RoverMo
       against = !agrees && turns != 0 &&
                 std::abs(d - turns * period) <= 0.2 * period + 0.1 * std::abs(c->second);
     }
+    if (c != others.end() && !agrees) {
+      // Or locked onto something that stands still on the tread (a knuckle's shadow, a part in
+      // front of it): hardly turning while the others clearly roll.
+      against = against || (std::abs(c->second) >= 3 * min_gate &&
+                            std::abs(median) <= 0.25 * std::abs(c->second) &&
+                            std::abs(median - c->second) > min_gate);
+    }
     verdict[j] = {agrees, against};
     with_others += agrees;
   }

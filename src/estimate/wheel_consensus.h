@@ -50,10 +50,11 @@ double AccelerationRatio(const std::vector<bool>& measured, const Eigen::VectorX
 // Per wheel joint of `implied`: whether its rotation agrees with the one the others imply
 // (`others`: within `period_share` of the tread's pattern, a grouser spacing, and at least
 // `min_gate` [rad]) and whether it is against them (a whole number of spacings off, within a
-// fifth of a spacing and a tenth of their rotation: a lock onto the pattern at another shift; a
-// wheel slipping against the others is neither). Both false for every wheel unless at least
-// two agree: when most disagree (a turn of more than a spacing a frame, where every wheel's
-// search is in doubt) they cannot say.
+// fifth of a spacing and a tenth of their rotation: a lock onto the pattern at another shift; or
+// turning by under a quarter of their rotation while they turn by 3 min_gate or more: a lock
+// onto something standing still on the tread; a wheel slipping against the others is neither).
+// Both false for every wheel unless at least two agree: when most disagree (a turn of more than
+// a spacing a frame, where every wheel's search is in doubt) they cannot say.
 std::map<int, std::pair<bool, bool>> ConsensusVerdicts(const kinematics::RoverModel& rover,
                                                        const std::map<int, double>& implied,
                                                        const std::map<int, double>& others,

@@ -63,6 +63,27 @@ TEST(WheelConsensus, TheOthersSayHowFarEachWheelTurned) {
   }
 }
 
+TEST(WheelConsensus, AWheelStuckOnSomethingStandingStillIsAgainstTheOthers) {
+  // Straight ahead, every wheel 0.2 rad a frame; the front-left's tracks found a shadow standing
+  // still on its tread (0.01 rad): against the others, as a lock a grouser off is. Slower than
+  // them but turning (a skid) it is neither with nor against them.
+  const kinematics::RoverModel& r = testing_projected::DefaultRig().rover;
+  const std::vector<double> q(std::size_t(r.num_states()), 0.0);
+  KinematicsJacobian kin(r);
+  kin.Update(q.data());
+  std::map<int, double> implied = RollingWheels(0, 0.022);  // 0.2 rad on r = 0.11 m
+  const int fl = r.JointIndex("wheel_fl");
+  implied[fl] = 0.01;
+  const auto others = ConsensusRotations(r, kin, kin, implied);
+  auto verdict = ConsensusVerdicts(r, implied, others, 1.0 / 3, 0.03);
+  EXPECT_FALSE(verdict.at(fl).first);
+  EXPECT_TRUE(verdict.at(fl).second);
+  EXPECT_TRUE(verdict.at(r.JointIndex("wheel_rr")).first);
+  implied[fl] = 0.12;
+  verdict = ConsensusVerdicts(r, implied, ConsensusRotations(r, kin, kin, implied), 1.0 / 3, 0.03);
+  EXPECT_FALSE(verdict.at(fl).second);
+}
+
 TEST(WheelConsensus, AWheelOnAPitchingBogieTurnsByItsRollingLessTheBogiesTurn) {
   // The rocker-bogie driving straight while its left bogie pitches by 0.05 rad: each wheel turns
   // in the world by its rolling; the joints of the wheels on that bogie by 0.05 rad less.
