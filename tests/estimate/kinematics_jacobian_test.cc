@@ -35,13 +35,7 @@ TEST(KinematicsJacobian, MatchesNumericDerivatives) {
     std::vector<double> J(std::size_t(3 * n));
     kin.PointJacobian(int(l), p, J.data());
     for (int s = 0; s < n; ++s) {
-      std::vector<double> xp = x, xm = x;
-      xp[std::size_t(s)] += 1e-6;
-      xm[std::size_t(s)] -= 1e-6;
-      std::vector<Rigid3d> pp, pm;
-      kinematics::ForwardKinematics(DefaultRover(), xp.data(), &pp);
-      kinematics::ForwardKinematics(DefaultRover(), xm.data(), &pm);
-      const Vec3d d = (pp[l] * p_in_link - pm[l] * p_in_link) / 2e-6;
+      const Vec3d d = testing_projected::NumericPointDerivative(DefaultRover(), x, l, p_in_link, s);
       for (int r = 0; r < 3; ++r)
         EXPECT_NEAR(J[std::size_t(r * n + s)], d[r], 1e-7)
             << DefaultRover().links[l].name << " " << s;

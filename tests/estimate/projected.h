@@ -47,6 +47,20 @@ inline bool Observe(const optikin::camera::Camera& cam, const Vec2d& uv_true, do
 
 // A smooth drive of the default rover (its 10 states), shared by the estimator tests and
 // benchmark: every joint moving, the wheels turning ~0.2 rad per 0.1 s frame.
+// The derivative of a point fixed on `link` (mount frame) with respect to state `s` at x, by
+// central differences of the forward kinematics (step 1e-6).
+inline Vec3d NumericPointDerivative(const optikin::kinematics::RoverModel& rover,
+                                    const std::vector<double>& x, std::size_t link,
+                                    const Vec3d& p_in_link, int s) {
+  std::vector<double> xp = x, xm = x;
+  xp[std::size_t(s)] += 1e-6;
+  xm[std::size_t(s)] -= 1e-6;
+  std::vector<optikin::kinematics::Rigid3d> pp, pm;
+  optikin::kinematics::ForwardKinematics(rover, xp.data(), &pp);
+  optikin::kinematics::ForwardKinematics(rover, xm.data(), &pm);
+  return (pp[link] * p_in_link - pm[link] * p_in_link) / 2e-6;
+}
+
 inline std::vector<double> StateAt(double t) {
   return {0.08 * std::sin(0.7 * t),
           0.015 * std::sin(0.5 * t + 1),

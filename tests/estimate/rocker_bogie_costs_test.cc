@@ -81,13 +81,7 @@ TEST(RockerBogieCosts, TheKinematicsJacobianThroughTheDifferential) {
     std::vector<double> J(std::size_t(3 * n));
     kin.PointJacobian(int(l), p, J.data());
     for (int s = 0; s < n; ++s) {
-      std::vector<double> xp = x, xm = x;
-      xp[std::size_t(s)] += 1e-6;
-      xm[std::size_t(s)] -= 1e-6;
-      std::vector<kinematics::Rigid3d> pp, pm;
-      kinematics::ForwardKinematics(rover, xp.data(), &pp);
-      kinematics::ForwardKinematics(rover, xm.data(), &pm);
-      const Vec3d d = (pp[l] * p_in_link - pm[l] * p_in_link) / 2e-6;
+      const Vec3d d = testing_projected::NumericPointDerivative(rover, x, l, p_in_link, s);
       for (int k = 0; k < 3; ++k)
         EXPECT_NEAR(J[std::size_t(k * n + s)], d[k], 1e-8) << rover.links[l].name << " " << s;
       if (int(l) == right && s == rocker) {
