@@ -345,8 +345,10 @@ Trajectory::Trajectory(const kinematics::RoverModel& rover, const TrajectoryOpti
       grounds_[std::size_t(k)] = g;
     }
   }
+  // Off the calibration sweep, the suspension joints follow the terrain (flat without roughness).
+  const bool follow_terrain = !suspension.empty() && !o.excite_all;
   Terrain terrain;
-  if (!suspension.empty() && !o.excite_all && rough > 0) {
+  if (follow_terrain && rough > 0) {
     std::vector<double> tracks;  // one per side: the wheels' mean x
     double left = 0, right = 0;
     int nl = 0, nr = 0;
@@ -363,8 +365,7 @@ Trajectory::Trajectory(const kinematics::RoverModel& rover, const TrajectoryOpti
   }
   std::vector<SuspensionSolver::Wheel> contact;
   for (const WheelRef& w : wheels) contact.push_back({w.link, w.knuckle, w.radius});
-  SuspensionSolver solver(rover, o.excite_all ? std::vector<SuspensionRef>{} : suspension, contact,
-                          terrain, o.ground_z);
+  SuspensionSolver solver(rover, suspension, contact, terrain, o.ground_z);
 
   states_.assign(std::size_t(n) * std::size_t(num_states_), 0.0);
   std::vector<double> q(std::size_t(num_states_), 0.0);
@@ -406,15 +407,15 @@ Trajectory::Trajectory(const kinematics::RoverModel& rover, const TrajectoryOpti
     // The suspension follows where the terrain would hold it with the lag of a rover's mass on
     // its suspension (a first-order response, kSuspensionLag_s), not in one step of the
     // sampling: a rocker does not jump when a wheel's contact passes from one rock to the next.
-    const GroundPose& g = grounds_[std::size_t(k)];
-    for (std::size_t i = 0; i < q.size(); ++i)
-      if (!is_suspension[i]) rest_target[i] = q[i];
-    solver.Solve(g, &rest_target);
-    const double follow = k == 0 ? 1.0 : dt_ / (kSuspensionLag_s + dt_);
-    for (const SuspensionRef& r : suspension)
-      if (!o.excite_all)
+    if (follow_terrain) {
+      for (std::size_t i = 0; i < q.size(); ++i)
+        if (!is_suspension[i]) rest_target[i] = q[i];
+      solver.Solve(grounds_[std::size_t(k)], &rest_target);
+      const double follow = k == 0 ? 1.0 : dt_ / (kSuspensionLag_s + dt_);
+      for (const SuspensionRef& r : suspension)
         q[std::size_t(r.state)] +=
             follow * (rest_target[std::size_t(r.state)] - q[std::size_t(r.state)]);
+    }
     // Rigid-body motion of the mount: forward speed v, yaw rate from the steering.
     const double omega = v * std::tan(delta) / half_base;
     if (k > 0) {
