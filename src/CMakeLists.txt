@@ -44,6 +44,21 @@ target_link_libraries(optikin_io PUBLIC optikin_camera optikin_kinematics
                                          PkgConfig::LIBDEFLATE PkgConfig::URDFDOM)
 optikin_target_defaults(optikin_io)
 
+# bag: ROS bags read as logs (ROS 1 bags, MCAP and rosbag2's sqlite3 by our readers over zstd, lz4,
+# bz2 and sqlite3; ROS 1 messages decoded with Debian's sensor_msgs; docs/log-format.md, "Bags").
+find_package(RosMessages REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET GLOBAL libzstd)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET GLOBAL liblz4)
+pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET GLOBAL sqlite3)
+find_package(BZip2 REQUIRED)
+add_library(optikin_bag STATIC bag/bag.cc bag/bag_log.cc bag/codecs.cc bag/mcap.cc bag/messages.cc bag/ros1.cc
+                               bag/rosbag2_sqlite.cc)
+target_link_libraries(optikin_bag PUBLIC optikin_io
+                                  PRIVATE RosMessages::RosMessages PkgConfig::ZSTD PkgConfig::LZ4
+                                          PkgConfig::SQLITE3 BZip2::BZip2 PkgConfig::LIBDEFLATE yaml-cpp
+                                          ${OpenCV_LIBS})
+optikin_target_defaults(optikin_bag)
+
 # sim: the synthetic world (renderer, trajectories). The tags' printed cells come from
 # libapriltag through measure (measure/tag_cells.h).
 add_library(optikin_sim STATIC sim/culling.cc sim/renderer.cc sim/scene.cc sim/sensor.cc
@@ -81,5 +96,5 @@ optikin_target_defaults(optikin_calibrate)
 add_library(optikin INTERFACE)
 target_link_libraries(optikin INTERFACE optikin_core optikin_camera optikin_kinematics optikin_io
                                           optikin_sim optikin_measure optikin_estimate
-                                          optikin_replay optikin_calibrate)
+                                          optikin_replay optikin_calibrate optikin_bag)
 add_library(optikin::optikin ALIAS optikin)

@@ -40,7 +40,7 @@ set_source_files_properties(calibrate/calibrator_test.cc PROPERTIES SKIP_UNITY_B
 # (wheel_consensus_test tests a header of the estimator's own, src/estimate/wheel_consensus.h)
 target_include_directories(optikin_estimate_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
-optikin_add_test(optikin_cli_test tools/cli_test.cc LIBS nlohmann_json::nlohmann_json)
+optikin_add_test(optikin_cli_test tools/cli_test.cc tools/bag_cli_test.cc LIBS nlohmann_json::nlohmann_json)
 add_dependencies(optikin_cli_test optikin_cli)
 
 optikin_add_test(optikin_measure_test measure/tags_test.cc measure/colour_markers_test.cc
@@ -63,6 +63,8 @@ optikin_add_test(optikin_io_test
   LIBS ${OpenCV_LIBS} PkgConfig::LIBDEFLATE)
 
 optikin_add_test(optikin_kinematics_test kinematics/rover_model_test.cc)
+
+optikin_add_test(optikin_bag_test bag/bag_test.cc)
 
 optikin_add_test(optikin_replay_test replay/metrics_test.cc replay/pipeline_test.cc replay/runner_test.cc
   replay/rocker_bogie_run_test.cc

@@ -4,7 +4,8 @@ add_executable(optikin_cli optikin/main.cc optikin/camera_commands.cc optikin/de
                            optikin/synth_command.cc optikin/measure_command.cc
                            optikin/estimate_command.cc optikin/replay_command.cc
                            optikin/calibrate_command.cc optikin/bench_command.cc
-                           optikin/response_command.cc optikin/rover_commands.cc)
+                           optikin/response_command.cc optikin/rover_commands.cc
+                           optikin/log_commands.cc)
 set_target_properties(optikin_cli PROPERTIES OUTPUT_NAME optikin
                                              RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 target_link_libraries(optikin_cli PRIVATE optikin::optikin CLI11::CLI11 nlohmann_json::nlohmann_json)

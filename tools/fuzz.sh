@@ -2,9 +2,9 @@
 # Fuzzes optikin's parsers with libFuzzer (docs/development.md, "Fuzzing").
 #   tools/fuzz.sh [--time SECONDS] [--jobs N] [TARGET ...]
 # Builds the fuzz targets with clang, AddressSanitizer and UndefinedBehaviorSanitizer in
-# build-fuzz/, then runs each TARGET (default: all of camera rover urdf log_tables results png) for
-# SECONDS (default 600), N at a time (default: the number of cores). Each starts from its seed
-# corpus (tests/fuzz/corpus/TARGET) and the inputs that once crashed it
+# build-fuzz/, then runs each TARGET (default: all of camera rover urdf log_tables results png
+# mcap ros1 rosbag2) for SECONDS (default 600), N at a time (default: the number of cores). Each
+# starts from its seed corpus (tests/fuzz/corpus/TARGET) and the inputs that once crashed it
 # (tests/fuzz/regressions/TARGET), and keeps what it learns in build-fuzz/corpus/TARGET for the
 # next run. A crash, a hang (> 10 s on one input), a leak or a sanitizer report is written to
 # build-fuzz/artifacts/TARGET/ and makes the script fail: add it to the regressions folder once
@@ -23,7 +23,7 @@ while [ $# -gt 0 ]; do
     *) targets+=("$1"); shift ;;
   esac
 done
-[ ${#targets[@]} -gt 0 ] || targets=(camera rover urdf log_tables results png)
+[ ${#targets[@]} -gt 0 ] || targets=(camera rover urdf log_tables results png mcap ros1 rosbag2)
 for t in "${targets[@]}"; do
   [ -d "$root/tests/fuzz/corpus/$t" ] || { echo "fuzz.sh: no fuzz target '$t'" >&2; exit 2; }
 done

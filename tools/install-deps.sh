@@ -12,6 +12,9 @@ packages=(
   libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libdeflate-dev  # the fast PNG decoder's inflate (src/io/png.cc; already pulled in by libopencv-dev)
   liburdfdom-dev  # URDF models (src/io/urdf_import.cc, `optikin rover import`)
+  # Bags (src/bag/): ROS 1 messages through Debian's sensor_msgs; chunks in zstd, lz4 or bz2;
+  # rosbag2's sqlite3 storage.
+  libsensor-msgs-dev libzstd-dev liblz4-dev libbz2-dev libsqlite3-dev
   clang-format
   python3-matplotlib  # the plots of `optikin replay` (tools/plot_replay.py)
 )

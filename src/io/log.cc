@@ -361,4 +361,12 @@ std::vector<double> InterpolateJoints(const JointTable& table,
   return q;
 }
 
+Image Log::ReadFrame(std::size_t i) const {
+  return images ? images->Read(frames[i]) : ReadImage(ImagePath(i));
+}
+
+std::string Log::FrameName(std::size_t i) const {
+  return images ? images->Name(frames[i]) : ImagePath(i);
+}
+
 }  // namespace optikin::io

@@ -43,11 +43,11 @@ bool HasTags(const measure::FrameMeasurements& f) {
 
 }  // namespace
 
-void DecodeFrame(const std::string& path, Frame* frame) {
+void DecodeFrame(const io::Log& log, std::size_t i, Frame* frame) {
   const auto t0 = Clock::now();
   frame->error.clear();
   try {
-    frame->image = io::ReadImage(path);
+    frame->image = log.ReadFrame(i);
   } catch (const Error& e) {
     frame->image = Image();
     frame->error = e.what();
@@ -66,10 +66,10 @@ void LogFrameSource::Fill() {
   while (pending_.size() < want && next_to_read_ < log_.frames.size()) {
     const std::size_t i = next_to_read_++;
     pending_.push_back(std::async(ahead_ > 0 ? std::launch::async : std::launch::deferred,
-                                  [path = log_.ImagePath(i), t = log_.frames[i].timestamp_ns] {
+                                  [this, i, t = log_.frames[i].timestamp_ns] {
                                     Frame f;
                                     f.timestamp_ns = t;
-                                    DecodeFrame(path, &f);
+                                    DecodeFrame(log_, i, &f);
                                     return f;
                                   }));
   }

@@ -76,7 +76,7 @@ std::vector<Frame> Decoded(const io::Log& log) {
   std::vector<Frame> frames(log.frames.size());
   for (std::size_t i = 0; i < frames.size(); ++i) {
     frames[i].timestamp_ns = log.frames[i].timestamp_ns;
-    DecodeFrame(log.ImagePath(i), &frames[i]);
+    DecodeFrame(log, i, &frames[i]);
   }
   return frames;
 }

@@ -5,7 +5,7 @@ include(CMakePackageConfigHelpers)
 
 set(OPTIKIN_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/optikin)
 
-install(TARGETS optikin_core optikin_camera optikin_kinematics optikin_io optikin_sim optikin_measure optikin_estimate optikin_replay optikin_calibrate optikin
+install(TARGETS optikin_core optikin_camera optikin_kinematics optikin_io optikin_sim optikin_measure optikin_estimate optikin_replay optikin_calibrate optikin_bag optikin
         EXPORT optikinTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
@@ -22,4 +22,5 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/optikinConfigVersion.cmak
                                  COMPATIBILITY SameMinorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/optikinConfig.cmake
               ${PROJECT_BINARY_DIR}/optikinConfigVersion.cmake
+              ${PROJECT_SOURCE_DIR}/tools/cmake/FindRosMessages.cmake
         DESTINATION ${OPTIKIN_CMAKE_DIR})

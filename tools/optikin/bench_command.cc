@@ -26,6 +26,7 @@ namespace {
 namespace fs = std::filesystem;
 
 struct BenchArgs {
+  BagArgs bag;
   std::string log;
   std::string out = "out/bench";
   std::string rover;  // default: the log's; for the sample, calib/rover.yaml
@@ -120,25 +121,27 @@ void RunBench(const BenchArgs& a) {
     if (a.json) quiet.emplace();
     EnsureSampleLog(rover, synth, dir, false);
   }
-  io::Log log = ReadLogWarning(dir);
+  io::Log log = ReadLogWarning(dir, a.bag);
   const io::RoverSetup setup = LoadRoverSetup(log, rover, a.camera);
   if (log.frames.size() > std::size_t(a.frames)) log.frames.resize(std::size_t(a.frames));
   const std::size_t n = log.frames.size();
-  if (n < 2) throw InputError(dir + "/cam0/data.csv", "", "at least 2 frames to benchmark");
+  if (n < 2)
+    throw InputError(log.is_bag() ? dir : dir + "/cam0/data.csv", "",
+                     "at least 2 frames to benchmark");
 
   // Decoding, timed as a stream decodes (one frame at a time, its memory reused); then the
   // frames decoded again and kept in memory: the pipeline's figures start from decoded frames.
   std::vector<double> decode_ms;
   replay::Frame scratch;
   for (std::size_t i = 0; i < n; ++i) {
-    replay::DecodeFrame(log.ImagePath(i), &scratch);
+    replay::DecodeFrame(log, i, &scratch);
     if (!scratch.error.empty()) throw IoError(scratch.error);
     decode_ms.push_back(scratch.decode_ms);
   }
   std::vector<replay::Frame> frames(n);
   for (std::size_t i = 0; i < n; ++i) {
     frames[i].timestamp_ns = log.frames[i].timestamp_ns;
-    replay::DecodeFrame(log.ImagePath(i), &frames[i]);
+    replay::DecodeFrame(log, i, &frames[i]);
   }
   const int width = frames[0].image.width, height = frames[0].image.height;
 
@@ -223,7 +226,8 @@ void RegisterBenchCommand(CLI::App& app) {
   auto a = std::make_shared<BenchArgs>();
   CLI::App* c = app.add_subcommand(
       "bench", "Per-stage times and frames per second, beside full-frame AprilTag detection");
-  c->add_option("log", a->log, "Log folder (default: a rendered 1280x1024 sample, cached)");
+  c->add_option("log", a->log, "Log folder or bag (default: a rendered 1280x1024 sample, cached)");
+  AddBagOptions(c, &a->bag);
   c->add_option("--frames", a->frames, "Frames to use (from the start of the log)")
       ->capture_default_str();
   c->add_option("--out", a->out, "Folder for the rendered sample")->capture_default_str();

@@ -37,6 +37,7 @@ constexpr double kDefaultAngleSigma = DegToRad(0.2);
 constexpr double kDefaultLengthSigma = 0.0005;
 
 struct CalibrateArgs {
+  BagArgs bag;
   std::string log, out, rover, camera, measurements, save_measurements;
   int frames = 600;
   double tag_corner_fixed_sigma = calibrate::CalibrationOptions().tag_corner_bias_sigma;
@@ -154,7 +155,7 @@ std::vector<calibrate::CalibrationFrame> MeasureFrames(const CalibrateArgs& a, c
     for (std::size_t i = next++; i < total; i = next++) {
       const TimestampNs t = sub.frames[i].timestamp_ns;
       try {
-        const Image im = io::ReadImage(sub.ImagePath(i));
+        const Image im = sub.ReadFrame(i);
         std::vector<double> q = io::InterpolateJoints(*log.reference, rover.state_names, t);
         for (double& v : q)
           if (std::isnan(v)) v = 0;  // a joint the rover does not read: its zero
@@ -196,7 +197,7 @@ std::vector<calibrate::CalibrationFrame> MeasureFrames(const CalibrateArgs& a, c
 }
 
 void RunCalibrate(const CalibrateArgs& a) {
-  io::Log log = ReadLogWarning(a.log);
+  io::Log log = ReadLogWarning(a.log, a.bag);
   const io::RoverSetup setup = LoadRoverSetup(log, a.rover, a.camera);
   const kinematics::RoverModel& rover = setup.rover;
   if (a.frames < 1) throw UsageError("--frames must be at least 1");
@@ -403,8 +404,11 @@ void RegisterCalibrateCommand(CLI::App& app) {
   CLI::App* c = app.add_subcommand(
       "calibrate",
       "Estimate the camera-to-mount pose and the joint zero offsets from a calibration log");
-  c->add_option("log", a->log, "Log folder (with reference/data.csv for the zero offsets)")
+  c->add_option(
+       "log", a->log,
+       "Log folder or bag (.bag, .mcap, .db3) (with reference/data.csv for the zero offsets)")
       ->required();
+  AddBagOptions(c, &a->bag);
   c->add_option("--out", a->out,
                 "Calibrated rover file to write (and FILE.report.json, FILE.report.txt)")
       ->required();

@@ -23,15 +23,23 @@ void RegisterReplayCommand(CLI::App& app);
 void RegisterCalibrateCommand(CLI::App& app);
 void RegisterBenchCommand(CLI::App& app);
 void RegisterRoverCommands(CLI::App& app);
+void RegisterLogCommands(CLI::App& app);
 
 // A rendered sample log in `dir` (`optikin demo`, `optikin bench`): rendered from `rover` with
 // `synth` unless a complete one rendered from the same (stamped in dir/demo-stamp.txt) is there.
 void EnsureSampleLog(const std::string& rover, const sim::SynthOptions& synth,
                      const std::string& dir, bool rerender);
 
-// io::ReadLog, and what it let pass (missing images, a table cut short) printed on stderr as
-// `optikin: warning: ...`.
-io::Log ReadLogWarning(const std::string& dir);
+// How a bag given in place of a log folder is read (bag/bag_log.h; docs/log-format.md, "Bags").
+struct BagArgs {
+  std::string image_topic, camera_info_topic, joint_states_topic, reference_map;
+  std::string stamp = "header";  // or "receive"
+};
+void AddBagOptions(CLI::App* command, BagArgs* args);
+
+// io::ReadLog for a folder, bag::ReadBagLog for a bag, and what either let pass (missing images,
+// a table cut short, a damaged chunk) printed on stderr as `optikin: warning: ...`.
+io::Log ReadLogWarning(const std::string& dir, const BagArgs& bag = {});
 
 // The rover (and its camera) a command works with on `log`: `rover_file` or else the log's
 // rover.yaml (a usage error when neither is there), its camera replaced by `camera_file` or else
@@ -68,6 +76,7 @@ void AddSmoothOptions(CLI::App* command, SmoothArgs* args);
 // `optikin replay`, also run by `optikin demo` (docs/replay.md).
 struct ReplayRequest {
   std::string log, out, rover, camera, measurements;
+  BagArgs bag;
   std::vector<std::string> methods = {"joint", "sequential"};
   bool plots = true;
   SmoothArgs smooth;

@@ -30,6 +30,7 @@ namespace {
 namespace fs = std::filesystem;
 
 struct EstimateArgs {
+  BagArgs bag;
   std::string log, out, method = "joint", rover, camera, measurements;
   bool write_measurements = false;
   int flow_tracks = estimate::JointOptions().max_flow_tracks_per_wheel;
@@ -58,7 +59,7 @@ void SummariseAgainstTruth(const io::Log& log, const kinematics::RoverModel& rov
 }
 
 void Run(const EstimateArgs& a) {
-  const io::Log log = ReadLogWarning(a.log);
+  const io::Log log = ReadLogWarning(a.log, a.bag);
   const io::RoverSetup setup = LoadRoverSetup(log, a.rover, a.camera);
   fs::create_directories(a.out);
   // A second run into the same folder replaces the first one's results whole (a run of `both`
@@ -123,7 +124,8 @@ void Run(const EstimateArgs& a) {
 void RegisterEstimateCommand(CLI::App& app) {
   auto a = std::make_shared<EstimateArgs>();
   CLI::App* c = app.add_subcommand("estimate", "The rover's joint state in every frame of a log");
-  c->add_option("log", a->log, "Log folder")->required();
+  c->add_option("log", a->log, "Log folder or bag (.bag, .mcap, .db3)")->required();
+  AddBagOptions(c, &a->bag);
   c->add_option("--out", a->out, "Output folder (states.csv, covariance.jsonl)")->required();
   c->add_option("--method", a->method,
                 "joint (one problem per frame), sequential (the poster's method) or both "

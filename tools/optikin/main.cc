@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   optikin::tools::RegisterCalibrateCommand(app);
   optikin::tools::RegisterBenchCommand(app);
   optikin::tools::RegisterRoverCommands(app);
+  optikin::tools::RegisterLogCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -21,6 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 
 struct MeasureArgs {
+  BagArgs bag;
   std::string log, out, rover, predict = "reference";
   bool overlay = false;
 };
@@ -39,7 +40,7 @@ void DrawCross(Image* im, const Vec2d& uv, const std::array<std::uint8_t, 3>& rg
 }
 
 void Run(const MeasureArgs& a) {
-  const io::Log log = ReadLogWarning(a.log);
+  const io::Log log = ReadLogWarning(a.log, a.bag);
   const io::RoverSetup setup = LoadRoverSetup(log, a.rover, "");
   const io::JointTable* table = nullptr;
   if (a.predict == "reference") {
@@ -70,7 +71,7 @@ void Run(const MeasureArgs& a) {
     const TimestampNs t = log.frames[i].timestamp_ns;
     Image im;
     try {
-      im = io::ReadImage(log.ImagePath(i));
+      im = log.ReadFrame(i);
     } catch (const Error& e) {
       // (The measurer keeps the last frame's treads: the next frame's flow spans the gap.)
       std::fprintf(stderr, "%sskipped frame %lld: %s\n", tty ? "\n" : "", (long long)t, e.what());
@@ -101,8 +102,11 @@ void Run(const MeasureArgs& a) {
         DrawCross(&im, m.pixel, colours[int(m.type)],
                   m.type == measure::MeasurementType::kFlow ? 2 : 5);
       }
-      io::WriteImage(
-          a.out + "/overlay/" + fs::path(log.frames[i].filename).stem().string() + ".png", im);
+      io::WriteImage(a.out + "/overlay/" +
+                         (log.is_bag() ? std::to_string(log.frames[i].timestamp_ns)
+                                       : fs::path(log.frames[i].filename).stem().string()) +
+                         ".png",
+                     im);
     }
     if (tty || i + 1 == log.frames.size() || i % 50 == 0) {
       std::fprintf(stderr, "%smeasure %zu/%zu frames", tty ? "\r" : "", i + 1, log.frames.size());
@@ -121,7 +125,8 @@ void Run(const MeasureArgs& a) {
 void RegisterMeasureCommand(CLI::App& app) {
   auto a = std::make_shared<MeasureArgs>();
   CLI::App* c = app.add_subcommand("measure", "What the detectors see in a log, frame by frame");
-  c->add_option("log", a->log, "Log folder")->required();
+  c->add_option("log", a->log, "Log folder or bag (.bag, .mcap, .db3)")->required();
+  AddBagOptions(c, &a->bag);
   c->add_option("--out", a->out, "Output folder (measurements.jsonl, overlay/)")->required();
   c->add_option("--rover", a->rover, "Rover file (default: the log's rover.yaml)");
   c->add_option("--predict", a->predict,

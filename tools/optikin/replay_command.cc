@@ -17,6 +17,8 @@
 #include <thread>
 
 #include "commands.h"
+#include "optikin/bag/bag.h"
+#include "optikin/bag/bag_log.h"
 #include "optikin/core/error.h"
 #include "optikin/estimate/sequential_estimator.h"
 #include "optikin/io/camera_io.h"
@@ -180,7 +182,7 @@ std::string SkippedSummary(const std::vector<replay::SkippedFrame>& skipped) {
 }  // namespace
 
 ReplaySummary Replay(const ReplayRequest& r) {
-  const io::Log log = ReadLogWarning(r.log);
+  const io::Log log = ReadLogWarning(r.log, r.bag);
   if (!log.reference && !log.truth)
     throw InputError(r.log + "/reference/data.csv", "",
                      "missing: replay compares with the rover's own sensors (`optikin estimate` "
@@ -309,7 +311,8 @@ void RegisterReplayCommand(CLI::App& app) {
   auto a = std::make_shared<ReplayArgs>();
   CLI::App* c = app.add_subcommand(
       "replay", "Replay a log with each method and compare with the rover's own sensors");
-  c->add_option("log", a->request.log, "Log folder")->required();
+  c->add_option("log", a->request.log, "Log folder or bag (.bag, .mcap, .db3)")->required();
+  AddBagOptions(c, &a->request.bag);
   c->add_option("--out", a->request.out, "Output folder (metrics.json, plots/, <method>/)")
       ->required();
   c->add_option("--methods", a->methods, "Methods to run, comma-separated: joint,sequential")
@@ -334,8 +337,40 @@ void RegisterReplayCommand(CLI::App& app) {
   });
 }
 
-io::Log ReadLogWarning(const std::string& dir) {
-  io::Log log = io::ReadLog(dir);
+void AddBagOptions(CLI::App* c, BagArgs* a) {
+  c->add_option("--image-topic", a->image_topic,
+                "Bag: the camera's topic (sensor_msgs/Image or CompressedImage; needed when the "
+                "bag has several)");
+  c->add_option("--camera-info-topic", a->camera_info_topic,
+                "Bag: the CameraInfo topic that gives the camera (default: the bag's one, if any; "
+                "--camera overrides it)");
+  c->add_option("--joint-states-topic", a->joint_states_topic,
+                "Bag: the JointState topic of the rover's own sensors, the reference (default: "
+                "the bag's one, if any)");
+  c->add_option("--reference-map", a->reference_map,
+                "Bag: a YAML file mapping JointState names to the rover's states, with scale and "
+                "offset (docs/log-format.md)")
+      ->check(CLI::ExistingFile);
+  c->add_option("--stamp", a->stamp,
+                "Bag: stamp frames and readings by their header (header) or by the recorder's "
+                "receive time (receive)")
+      ->check(CLI::IsMember({"header", "receive"}))
+      ->capture_default_str();
+}
+
+io::Log ReadLogWarning(const std::string& dir, const BagArgs& bag) {
+  io::Log log;
+  if (bag::IsBag(dir)) {
+    bag::BagLogOptions o;
+    o.image_topic = bag.image_topic;
+    o.camera_info_topic = bag.camera_info_topic;
+    o.joint_states_topic = bag.joint_states_topic;
+    o.reference_map = bag.reference_map;
+    o.receive_time = bag.stamp == "receive";
+    log = bag::ReadBagLog(dir, o);
+  } else {
+    log = io::ReadLog(dir);
+  }
   for (const std::string& w : log.warnings)
     std::fprintf(stderr, "optikin: warning: %s\n", w.c_str());
   return log;
@@ -373,13 +408,21 @@ std::vector<std::string> MethodsFor(const kinematics::RoverModel& rover,
 io::RoverSetup LoadRoverSetup(const io::Log& log, const std::string& rover_file,
                               const std::string& camera_file, bool resolve_response) {
   const std::string rover = !rover_file.empty() ? rover_file : log.rover_file;
-  if (rover.empty()) throw UsageError(log.dir + " has no rover.yaml: give the rover with --rover");
+  if (rover.empty())
+    throw UsageError(
+        log.dir + (log.is_bag() ? " is a bag, which holds no rover file" : " has no rover.yaml") +
+        ": give the rover with --rover");
   io::RoverSetup setup = io::ReadRoverSetup(rover);
   std::string used = setup.rover.camera_file;
   if (!camera_file.empty())
     setup.camera = io::ReadCamera(used = camera_file);
   else if (!log.camera_file.empty())
     setup.camera = io::ReadCamera(used = log.camera_file);
+  else if (!log.camera_text.empty()) {
+    io::CameraReadOptions ros;
+    ros.format = io::CameraFormat::kRos;
+    setup.camera = io::ReadCameraFromString(log.camera_text, used = log.camera_text_source, ros);
+  }
   if (resolve_response) ResolveResponse(log, used, &setup);
   return setup;
 }

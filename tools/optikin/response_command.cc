@@ -39,7 +39,7 @@ measure::ResponseEstimate EstimateLogResponse(const io::Log& log, const io::Rove
     const std::size_t i = usable[(k * usable.size()) / n];
     Image im;
     try {
-      im = io::ReadImage(log.ImagePath(i));
+      im = log.ReadFrame(i);
     } catch (const Error&) {
       continue;  // the run reports an unreadable frame where it meets it
     }
@@ -61,13 +61,14 @@ void ResolveResponse(const io::Log& log, const std::string& camera_file, io::Rov
 namespace {
 
 struct ResponseArgs {
+  BagArgs bag;
   std::string log, rover, camera;
   int frames = kResponseFrames;
   bool json = false;
 };
 
 void RunResponse(const ResponseArgs& a) {
-  const io::Log log = ReadLogWarning(a.log);
+  const io::Log log = ReadLogWarning(a.log, a.bag);
   if (log.frames.empty()) throw InputError(log.dir, "cam0/data.csv", "at least one frame");
   io::RoverSetup setup = LoadRoverSetup(log, a.rover, a.camera, /*resolve_response=*/false);
   const measure::ResponseEstimate e = EstimateLogResponse(log, setup, a.frames);
@@ -101,7 +102,8 @@ void AddCameraResponseCommand(CLI::App* camera) {
   auto a = std::make_shared<ResponseArgs>();
   CLI::App* c = camera->add_subcommand(
       "response", "Estimate a log's camera response (linear, sRGB, gamma) from its tags' edges");
-  c->add_option("log", a->log, "Log folder")->required();
+  c->add_option("log", a->log, "Log folder or bag (.bag, .mcap, .db3)")->required();
+  AddBagOptions(c, &a->bag);
   c->add_option("--rover", a->rover, "Rover file (default: the log's rover.yaml)");
   c->add_option("--camera", a->camera, "Camera file (default: the log's camera.yaml)");
   c->add_option("--frames", a->frames,

@@ -10,6 +10,7 @@
 
 #include <limits>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -34,8 +35,20 @@ struct JointTable {
   static constexpr double kEmpty = std::numeric_limits<double>::quiet_NaN();
 };
 
+// Where a log's images come from when they are not files in cam0/data/: a bag's messages
+// (optikin/bag/bag_log.h), each frame found by its `filename` (a key the source gave it, so a
+// log whose frames are thinned or cut still reads the right ones). Read may be called from
+// several threads at once.
+class FrameImages {
+ public:
+  virtual ~FrameImages() = default;
+  virtual Image Read(const CameraFrame& frame) const = 0;
+  // How the frame is named in messages ("BAG: /camera/image_raw message 12").
+  virtual std::string Name(const CameraFrame& frame) const = 0;
+};
+
 struct Log {
-  std::string dir;
+  std::string dir;  // the folder, or the bag a log was read from
   std::vector<CameraFrame> frames;
   std::optional<JointTable> reference;
   // reference/sensors.yaml, when present: each reference sensor's noise, one standard deviation
@@ -43,12 +56,22 @@ struct Log {
   std::map<std::string, double> reference_sigma;
   std::optional<JointTable> truth;
   std::string camera_file;  // LOG/camera.yaml when present, else empty
-  std::string rover_file;   // LOG/rover.yaml when present, else empty
+  // A camera the log carries in itself (a bag's CameraInfo, as ROS camera_info YAML) and what
+  // names it in errors; used where camera_file would be, when that is empty.
+  std::string camera_text, camera_text_source;
+  // Set for a bag: frames are read from it (filename is then only a label).
+  std::shared_ptr<const FrameImages> images;
+  std::string rover_file;  // LOG/rover.yaml when present, else empty
   // What ReadLog let pass but a user should hear of, one line each: image files missing (those
   // frames are skipped), a table whose last line was cut short (that line is ignored).
   std::vector<std::string> warnings;
 
   std::string ImagePath(std::size_t i) const { return dir + "/cam0/data/" + frames[i].filename; }
+  // Frame i's image: from `images` when set, else ReadImage(ImagePath(i)). Throws as those do.
+  Image ReadFrame(std::size_t i) const;
+  // Frame i's image file, or its message in the bag, for messages.
+  std::string FrameName(std::size_t i) const;
+  bool is_bag() const { return images != nullptr; }
 };
 
 // Reads and checks a log folder: the camera index (header, strictly increasing time stamps) and,

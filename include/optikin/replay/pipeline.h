@@ -63,9 +63,10 @@ class LogFrameSource : public FrameSource {
   std::deque<std::future<Frame>> pending_;
 };
 
-// Reads and decodes one image file into `frame` (timestamp left alone): sets `error` instead
+// Reads and decodes frame i of `log` (its image file or bag message) into `frame` (timestamp
+// left alone): sets `error` instead
 // of throwing.
-void DecodeFrame(const std::string& path, Frame* frame);
+void DecodeFrame(const io::Log& log, std::size_t i, Frame* frame);
 
 struct PipelineOptions {
   // "joint" and/or "sequential": every method gets the same measurements. The joint method's

@@ -1,0 +1,390 @@
+// The ROS 1 bag reader (format 2.0, as rosbag writes it): records of a header (fields
+// `name=value`, each length-prefixed) and data; chunks of records compressed with lz4 (the
+// standard LZ4 frame format), bz2 or not; connections naming each topic and type. Debian's
+// rosbag_storage is not used to read the container: it overflows a heap buffer on a damaged
+// record header (ros::Header::parse, found by the ros1 fuzz target) and refuses a bag cut short
+// (its index, at the end, is lost). This reader checks every length against what is there, keeps
+// what comes before any damage, and reads the counts from the index when it is whole. The
+// messages themselves are decoded with Debian's roscpp_serialization and sensor_msgs
+// (messages.cc).
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <map>
+#include <mutex>
+
+#include "bytes.h"
+#include "codecs.h"
+#include "optikin/bag/bag.h"
+#include "optikin/core/error.h"
+
+namespace optikin::bag {
+// (A named namespace: the bag readers share a unity build.)
+namespace ros1_reader {
+
+constexpr char kMagic[] = "#ROSBAG V2.0\n";
+constexpr std::size_t kMagicSize = 13;
+enum Op : std::uint8_t {
+  kMessageData = 0x02,
+  kBagHeader = 0x03,
+  kIndexData = 0x04,
+  kChunk = 0x05,
+  kChunkInfo = 0x06,
+  kConnection = 0x07,
+};
+
+// A record's header fields.
+using Fields = std::map<std::string, std::string>;
+
+bool ParseFields(const std::uint8_t* p, std::size_t n, Fields* out) {
+  out->clear();
+  try {
+    Cursor c(p, n);
+    while (c.left() > 0) {
+      const std::string field = c.String32();
+      const std::size_t eq = field.find('=');
+      if (eq == std::string::npos) return false;
+      (*out)[field.substr(0, eq)] = field.substr(eq + 1);
+    }
+    return true;
+  } catch (const Truncated&) {
+    return false;
+  }
+}
+
+template <typename T>
+bool Field(const Fields& f, const char* name, T* v) {
+  const auto it = f.find(name);
+  if (it == f.end() || it->second.size() != sizeof(T)) return false;
+  std::memcpy(v, it->second.data(), sizeof(T));
+  return true;
+}
+
+TimestampNs Time(const Fields& f, const char* name) {
+  std::uint64_t t = 0;
+  if (!Field(f, name, &t)) return -1;
+  const std::uint32_t sec = std::uint32_t(t & 0xffffffffu), nsec = std::uint32_t(t >> 32);
+  return TimestampNs(sec) * 1000000000 + TimestampNs(nsec);
+}
+
+// One record in a buffer: where its header and data lie.
+struct Record {
+  std::size_t header_at = 0, header_len = 0, data_at = 0, data_len = 0;
+};
+
+// The record at `at` in `b`; false when it does not fit.
+bool RecordAt(const std::uint8_t* b, std::size_t n, std::size_t at, Record* r) {
+  if (at > n || n - at < 4) return false;
+  std::uint32_t hl;
+  std::memcpy(&hl, b + at, 4);
+  if (hl > n - at - 4 || n - at - 4 - hl < 4) return false;
+  std::uint32_t dl;
+  std::memcpy(&dl, b + at + 4 + hl, 4);
+  if (dl > n - at - 8 - hl) return false;
+  *r = {at + 4, hl, at + 8 + hl, dl};
+  return true;
+}
+
+class Ros1Bag : public Bag {
+ public:
+  explicit Ros1Bag(const std::string& path) : Bag(path) {
+    fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd_ < 0) throw IoError(path + ": cannot open: " + std::strerror(errno));
+    struct stat st {};
+    if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode)) {
+      ::close(fd_);
+      throw IoError(path + ": not a regular file");
+    }
+    size_ = std::uint64_t(st.st_size);
+    char magic[kMagicSize];
+    if (!ReadAt(0, kMagicSize, reinterpret_cast<std::uint8_t*>(magic)) ||
+        std::memcmp(magic, kMagic, kMagicSize) != 0) {
+      ::close(fd_);
+      throw InputError(path, "its first line", "a ROS 1 bag (it starts with #ROSBAG V2.0)");
+    }
+  }
+  ~Ros1Bag() override { ::close(fd_); }
+
+  std::string Format() const override { return "ROS 1 bag"; }
+
+  const std::vector<Topic>& Topics() override {
+    if (!counted_) {
+      if (!TopicsFromIndex()) {
+        for (Topic& t : topics_) t.count = 0;
+        counting_ = true;
+        Scan({}, [](const Message&) {});
+        counting_ = false;
+      }
+      counted_ = true;
+    }
+    return topics_;
+  }
+
+  void Scan(const std::vector<std::size_t>& which,
+            const std::function<void(const Message&)>& f) override {
+    std::vector<char> want;
+    auto wanted = [&](std::size_t t) {
+      if (which.empty()) return true;
+      if (want.size() != topics_.size()) {
+        want.assign(topics_.size(), 0);
+        for (const std::size_t k : which)
+          if (k < want.size()) want[k] = 1;
+      }
+      return t < want.size() && want[t] != 0;
+    };
+    auto on_message = [&](const Fields& h, const std::uint8_t* data, std::size_t n,
+                          MessageRef ref) {
+      std::uint32_t conn = 0;
+      const TimestampNs t = Time(h, "time");
+      if (!Field(h, "conn", &conn) || t < 0) return;
+      const auto it = conn_topic_.find(conn);
+      if (it == conn_topic_.end()) return;
+      Topic& topic = topics_[it->second];
+      if (counting_) {
+        if (topic.count == 0 || t < topic.first_ns) topic.first_ns = t;
+        topic.last_ns = std::max(topic.last_ns, t);
+        ++topic.count;
+      }
+      if (!wanted(it->second)) return;
+      Message m;
+      m.topic = it->second;
+      m.receive_ns = t;
+      m.ref = ref;
+      m.data = data;
+      m.size = n;
+      f(m);
+    };
+    std::uint64_t at = kMagicSize;
+    std::vector<std::uint8_t> rec, chunk;
+    Fields h;
+    while (at < size_) {
+      std::uint8_t len[4];
+      std::uint32_t hl, dl;
+      if (!ReadAt(at, 4, len)) break;
+      std::memcpy(&hl, len, 4);
+      if (hl > size_ - at - 4 || !ReadAt(at + 4 + hl, 4, len)) {
+        Warn("the file ends inside the record at byte " + std::to_string(at) +
+             " (cut short): what came before is kept");
+        return;
+      }
+      std::memcpy(&dl, len, 4);
+      if (dl > size_ - at - 8 - hl || hl + std::uint64_t(dl) > kMaxChunkBytes) {
+        Warn("the record at byte " + std::to_string(at) +
+             " runs past the end of the file (cut short or damaged): what came before is kept");
+        return;
+      }
+      rec.resize(std::size_t(hl) + dl);
+      if (!ReadAt(at + 4, hl, rec.data()) || !ReadAt(at + 8 + hl, dl, rec.data() + hl)) return;
+      std::uint8_t op = 0;
+      if (!ParseFields(rec.data(), hl, &h) || !Field(h, "op", &op)) {
+        Warn("the record at byte " + std::to_string(at) + " has a damaged header: what came " +
+             "before is kept");
+        return;
+      }
+      if (op == kConnection) OnConnection(h, rec.data() + hl, dl);
+      if (op == kMessageData) on_message(h, rec.data() + hl, dl, {0, at + 8 + hl, dl});
+      if (op == kChunk) {
+        std::string why;
+        if (Unchunk(h, rec.data() + hl, dl, &chunk, &why)) {
+          ScanChunk(chunk, at, on_message);
+        } else {
+          Warn("chunk at byte " + std::to_string(at) + ": " + why + ": its messages are skipped");
+        }
+      }
+      at += 8 + std::uint64_t(hl) + dl;
+    }
+  }
+
+  std::vector<std::uint8_t> Read(const MessageRef& ref) const override {
+    std::vector<std::uint8_t> out(ref.c);
+    if (ref.a == 0) {
+      if (!ReadAt(ref.b, ref.c, out.data()))
+        throw InputError(path_, "message at byte " + std::to_string(ref.b), "a readable message");
+      return out;
+    }
+    std::lock_guard<std::mutex> lock(cache_mutex_);
+    if (cached_ != ref.a) {
+      const std::uint64_t at = ref.a - 1;
+      std::uint8_t len[4];
+      std::uint32_t hl = 0, dl = 0;
+      std::vector<std::uint8_t> rec;
+      Fields h;
+      std::string why = "a chunk that reads (it did when the bag was indexed)";
+      bool ok = ReadAt(at, 4, len);
+      if (ok) std::memcpy(&hl, len, 4);
+      ok = ok && hl <= size_ - at - 4 && ReadAt(at + 4 + hl, 4, len);
+      if (ok) std::memcpy(&dl, len, 4);
+      ok = ok && dl <= size_ - at - 8 - hl && hl + std::uint64_t(dl) <= kMaxChunkBytes;
+      if (ok) {
+        rec.resize(std::size_t(hl) + dl);
+        ok = ReadAt(at + 4, hl, rec.data()) && ReadAt(at + 8 + hl, dl, rec.data() + hl) &&
+             ParseFields(rec.data(), hl, &h) && Unchunk(h, rec.data() + hl, dl, &cache_, &why);
+      }
+      if (!ok) throw InputError(path_, "chunk at byte " + std::to_string(at), why);
+      cached_ = ref.a;
+    }
+    if (ref.b > cache_.size() || ref.c > cache_.size() - ref.b)
+      throw InputError(path_, "chunk at byte " + std::to_string(ref.a - 1),
+                       "a message inside the chunk");
+    std::memcpy(out.data(), cache_.data() + ref.b, ref.c);
+    return out;
+  }
+
+ private:
+  bool ReadAt(std::uint64_t offset, std::size_t n, std::uint8_t* out) const {
+    if (offset > size_ || n > size_ - offset) return false;
+    std::size_t done = 0;
+    while (done < n) {
+      const ssize_t k = ::pread(fd_, out + done, n - done, off_t(offset + done));
+      if (k <= 0) {
+        if (k < 0 && errno == EINTR) continue;
+        return false;
+      }
+      done += std::size_t(k);
+    }
+    return true;
+  }
+
+  void Warn(const std::string& w) {
+    if (std::find(warnings_.begin(), warnings_.end(), w) == warnings_.end()) warnings_.push_back(w);
+  }
+
+  static bool Unchunk(const Fields& h, const std::uint8_t* data, std::size_t n,
+                      std::vector<std::uint8_t>* out, std::string* why) {
+    std::uint32_t size = 0;
+    const auto c = h.find("compression");
+    if (c == h.end() || !Field(h, "size", &size)) {
+      *why = "a chunk header without its compression and size";
+      return false;
+    }
+    return Decompress(c->second, data, n, size, out, why);
+  }
+
+  void OnConnection(const Fields& h, const std::uint8_t* data, std::size_t n) {
+    std::uint32_t conn = 0;
+    const auto topic = h.find("topic");
+    if (!Field(h, "conn", &conn) || topic == h.end() || conn_topic_.count(conn)) return;
+    Fields d;
+    ParseFields(data, n, &d);
+    Topic t;
+    t.name = topic->second;
+    t.type = d.count("type") ? d["type"] : std::string();
+    t.serialization = Serialization::kRos1;
+    std::size_t k = topics_.size();
+    for (std::size_t j = 0; j < topics_.size(); ++j)
+      if (topics_[j].name == t.name) k = j;
+    if (k == topics_.size()) topics_.push_back(t);
+    conn_topic_[conn] = k;
+  }
+
+  template <typename OnMessage>
+  void ScanChunk(const std::vector<std::uint8_t>& chunk, std::uint64_t chunk_at,
+                 OnMessage& on_message) {
+    std::size_t at = 0;
+    Record r;
+    Fields h;
+    while (at < chunk.size()) {
+      std::uint8_t op = 0;
+      if (!RecordAt(chunk.data(), chunk.size(), at, &r) ||
+          !ParseFields(chunk.data() + r.header_at, r.header_len, &h) || !Field(h, "op", &op)) {
+        Warn("chunk at byte " + std::to_string(chunk_at) + ": a damaged record at " +
+             std::to_string(at) + ": the rest of the chunk is skipped");
+        return;
+      }
+      if (op == kConnection) OnConnection(h, chunk.data() + r.data_at, r.data_len);
+      if (op == kMessageData)
+        on_message(h, chunk.data() + r.data_at, r.data_len,
+                   MessageRef{chunk_at + 1, r.data_at, r.data_len});
+      at = r.data_at + r.data_len;
+    }
+  }
+
+  // Counts and times from the index at the end (connections, chunk infos) and the index data
+  // after each chunk, without decompressing a chunk. False when any of it is missing or damaged.
+  bool TopicsFromIndex() {
+    std::vector<std::uint8_t> rec;
+    std::size_t header_len = 0;
+    Fields h;
+    std::uint8_t op = 0;
+    // The record at `at` into rec (header, then data), h and op; `next` the record after it.
+    auto read_record = [&](std::uint64_t at, std::uint64_t* next) {
+      std::uint8_t len[4];
+      std::uint32_t hl, dl;
+      if (!ReadAt(at, 4, len)) return false;
+      std::memcpy(&hl, len, 4);
+      if (hl > size_ - at - 4 || !ReadAt(at + 4 + hl, 4, len)) return false;
+      std::memcpy(&dl, len, 4);
+      if (dl > size_ - at - 8 - hl || hl + std::uint64_t(dl) > kMaxChunkBytes) return false;
+      rec.resize(std::size_t(hl) + dl);
+      if (!ReadAt(at + 4, hl, rec.data()) || !ReadAt(at + 8 + hl, dl, rec.data() + hl))
+        return false;
+      header_len = hl;
+      *next = at + 8 + hl + dl;
+      return ParseFields(rec.data(), hl, &h) && Field(h, "op", &op);
+    };
+    std::uint64_t next = 0, index_pos = 0;
+    if (!read_record(kMagicSize, &next) || op != kBagHeader || !Field(h, "index_pos", &index_pos) ||
+        index_pos < next || index_pos >= size_)
+      return false;
+    std::vector<std::uint64_t> chunks;
+    for (std::uint64_t at = index_pos; at < size_; at = next) {
+      if (!read_record(at, &next)) return false;
+      if (op == kConnection) OnConnection(h, rec.data() + header_len, rec.size() - header_len);
+      if (op == kChunkInfo) {
+        std::uint64_t pos = 0;
+        if (!Field(h, "chunk_pos", &pos)) return false;
+        chunks.push_back(pos);
+      }
+    }
+    std::vector<Topic> counted = topics_;
+    for (Topic& t : counted) t.count = 0;
+    for (const std::uint64_t pos : chunks) {
+      if (!read_record(pos, &next) || op != kChunk) return false;
+      // The chunk's index data records follow it: per connection, (time, offset) of each message.
+      for (std::uint64_t at = next; at < index_pos; at = next) {
+        if (!read_record(at, &next)) return false;
+        if (op != kIndexData) break;
+        std::uint32_t conn = 0, count = 0;
+        if (!Field(h, "conn", &conn) || !Field(h, "count", &count)) return false;
+        const std::size_t data_len = rec.size() - header_len;
+        if (data_len / 12 < count) return false;
+        const auto it = conn_topic_.find(conn);
+        if (it == conn_topic_.end()) continue;
+        Topic& t = counted[it->second];
+        for (std::uint32_t e = 0; e < count; ++e) {
+          const std::uint8_t* p = rec.data() + header_len + 12 * std::size_t(e);
+          std::uint32_t sec, nsec;
+          std::memcpy(&sec, p, 4);
+          std::memcpy(&nsec, p + 4, 4);
+          const TimestampNs time = TimestampNs(sec) * 1000000000 + TimestampNs(nsec);
+          if (t.count == 0 || time < t.first_ns) t.first_ns = time;
+          t.last_ns = std::max(t.last_ns, time);
+          ++t.count;
+        }
+      }
+    }
+    topics_ = std::move(counted);
+    return true;
+  }
+
+  int fd_ = -1;
+  std::uint64_t size_ = 0;
+  std::vector<Topic> topics_;
+  std::map<std::uint32_t, std::size_t> conn_topic_;
+  bool counted_ = false, counting_ = false;
+  mutable std::mutex cache_mutex_;
+  mutable std::uint64_t cached_ = 0;
+  mutable std::vector<std::uint8_t> cache_;
+};
+
+}  // namespace ros1_reader
+
+std::unique_ptr<Bag> OpenRos1Bag(const std::string& path) {
+  return std::make_unique<ros1_reader::Ros1Bag>(path);
+}
+
+}  // namespace optikin::bag
