@@ -181,12 +181,12 @@ io::Log ReadBagLog(const std::string& path, const BagLogOptions& o) {
   if (joints != std::string::npos) wanted.push_back(joints);
   std::size_t on_image = 0, on_joints = 0;
   bool have_camera = false;
-  struct Reading {
-    TimestampNs t;
-    std::vector<std::pair<std::string, double>> values;
-  };
-  std::vector<Reading> readings;
+  // The readings as rows of the reference table (a joint first named after some rows were read
+  // leaves them an empty cell): memory as a folder log's reference/data.csv.
+  std::vector<TimestampNs> reading_t;
+  std::vector<std::vector<double>> reading_rows;
   std::vector<std::string> columns;
+  std::map<std::string, std::size_t> column_of;
   bag->Scan(wanted, [&](const Message& m) {
     const Topic& t = topics[m.topic];
     if (m.topic == image) {
@@ -222,8 +222,7 @@ io::Log ReadBagLog(const std::string& path, const BagLogOptions& o) {
         log.warnings.push_back(std::string(e.what()) + ": the reading is skipped");
         return;
       }
-      Reading r;
-      r.t = o.receive_time ? m.receive_ns : j.stamp_ns;
+      std::vector<double> row(columns.size(), io::JointTable::kEmpty);
       for (std::size_t k = 0; k < j.name.size() && k < j.position.size(); ++k) {
         std::string state = j.name[k];
         double v = j.position[k];
@@ -233,11 +232,13 @@ io::Log ReadBagLog(const std::string& path, const BagLogOptions& o) {
           state = it->second.state;
           v = it->second.scale * v + it->second.offset;
         }
-        if (std::find(columns.begin(), columns.end(), state) == columns.end())
-          columns.push_back(state);
-        r.values.emplace_back(state, v);
+        auto [at, added] = column_of.emplace(state, columns.size());
+        if (added) columns.push_back(state);
+        if (row.size() < columns.size()) row.resize(columns.size(), io::JointTable::kEmpty);
+        row[at->second] = v;
       }
-      readings.push_back(std::move(r));
+      reading_t.push_back(o.receive_time ? m.receive_ns : j.stamp_ns);
+      reading_rows.push_back(std::move(row));
     }
   });
   for (const std::string& w : bag->warnings()) log.warnings.push_back(path + ": " + w);
@@ -267,18 +268,18 @@ io::Log ReadBagLog(const std::string& path, const BagLogOptions& o) {
     log.frames.push_back(cf);
   }
   log.images = std::make_shared<BagFrames>(bag, topics[image], std::move(kept));
-  if (!readings.empty() && !columns.empty()) {
-    std::stable_sort(readings.begin(), readings.end(),
-                     [](const Reading& a, const Reading& b) { return a.t < b.t; });
+  if (!reading_rows.empty() && !columns.empty()) {
+    std::vector<std::size_t> order(reading_rows.size());
+    for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t a, std::size_t b) { return reading_t[a] < reading_t[b]; });
     io::JointTable table;
     table.joints = columns;
-    for (const Reading& r : readings) {
-      if (!table.timestamps_ns.empty() && r.t <= table.timestamps_ns.back()) continue;
-      std::vector<double> row(columns.size(), io::JointTable::kEmpty);
-      for (const auto& [name, v] : r.values)
-        row[std::size_t(std::find(columns.begin(), columns.end(), name) - columns.begin())] = v;
-      table.timestamps_ns.push_back(r.t);
-      table.rows.push_back(std::move(row));
+    for (const std::size_t k : order) {
+      if (!table.timestamps_ns.empty() && reading_t[k] <= table.timestamps_ns.back()) continue;
+      reading_rows[k].resize(columns.size(), io::JointTable::kEmpty);
+      table.timestamps_ns.push_back(reading_t[k]);
+      table.rows.push_back(std::move(reading_rows[k]));
     }
     log.reference = std::move(table);
   } else if (joints != std::string::npos && !mapping.empty()) {

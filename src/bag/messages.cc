@@ -12,6 +12,7 @@
 
 #include "bytes.h"
 #include "optikin/core/error.h"
+#include "optikin/io/png.h"
 
 namespace optikin::bag {
 namespace {
@@ -244,6 +245,10 @@ Image ToRgb(const ImageMessage& m, const std::string& where) {
                        "a JPEG or PNG compressed image, got format '" + m.format + "'");
     if (fmt.find("compresseddepth") != std::string::npos)
       throw InputError(where, "format", "a camera image, got a depth image ('" + m.format + "')");
+    // PNG through optikin's fast decoder first, as a log folder's frames are (the same pixels
+    // as OpenCV's, io/png.h); the rest through OpenCV.
+    Image fast;
+    if (io::DecodePngFast(m.data.data(), m.data.size(), &fast)) return fast;
     const cv::Mat buf(1, int(m.data.size()), CV_8U, const_cast<std::uint8_t*>(m.data.data()));
     cv::Mat bgr;
     try {

@@ -135,7 +135,7 @@ void Solver::Setup() {
     frames_.push_back(std::move(f));
   }
   if (int(frames_.size()) < opt_.min_frames)
-    throw InputError(src, "cam0/data.csv",
+    throw InputError(src, "frames",
                      "calibration needs at least " + std::to_string(opt_.min_frames) +
                          " frames in which markers on the axles or steering are seen; " +
                          std::to_string(frames_.size()) + " of the " +

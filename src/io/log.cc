@@ -198,6 +198,9 @@ Log ReadLog(const std::string& dir) {
   const std::string index = dir + "/cam0/data.csv";
   if (!fs::exists(index)) throw InputError(index, "", "missing: a log needs cam0/data.csv");
   log.frames = ReadCameraIndex(index, &log.warnings);
+  // An index with only its header is no log to run: an error, never an empty run that looks done.
+  if (log.frames.empty())
+    throw InputError(index, "", "at least one frame (it lists none: an empty log)");
   // A frame whose image is missing stays in the log: replaying it, it is skipped and reported
   // (a recorder drops frames; the others are still worth estimating).
   std::vector<std::string> missing;

@@ -150,6 +150,9 @@ TEST_F(LogTest, MalformedLogsNameTheProblem) {
   ExpectInputError([&] { ReadLog(dir_); }, {"appears twice"});
   Write("reference/data.csv", "#timestamp [ns],front_steer\n5,nan\n");
   ExpectInputError([&] { ReadLog(dir_); }, {"finite number or an empty cell"});
+  Write("reference/data.csv", "#timestamp [ns],front_steer\n5,0.1\n");
+  Write("cam0/data.csv", "#timestamp [ns],filename\n");  // an index with only its header
+  ExpectInputError([&] { ReadLog(dir_); }, {"cam0/data.csv", "at least one frame"});
   fs::remove(dir_ + "/cam0/data.csv");
   ExpectInputError([&] { ReadLog(dir_); }, {"cam0/data.csv", "missing"});
   EXPECT_THROW(ReadLog(dir_ + "/nope"), IoError);

@@ -102,6 +102,18 @@ TEST(BagCli, MeasureAndBenchTakeABag) {
   EXPECT_NE(b.out.find("\"frames\""), std::string::npos) << b.out;
 }
 
+TEST(BagCli, CalibrateTakesABagAndSaysWhatItLacks) {
+  // Four frames are too few to calibrate from; the bag is read, measured and named.
+  const Result r =
+      RunOptikin("calibrate " + kBags + "rover.bag --rover " + kRover + " --reference-map " +
+                 kBags + "rover_reference_map.yaml --out " + Fresh("cal") + "/rover.yaml");
+  EXPECT_EQ(r.code, 3) << r.out;
+  EXPECT_NE(r.out.find("rover.bag: frames: calibration needs at least 20 frames"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("4 of the 4 frames used have any"), std::string::npos) << r.out;
+}
+
 TEST(BagCli, ABagWithSeveralCamerasNamesThemAndAsksForOne) {
   const Result r =
       RunOptikin("estimate " + kBags + "encodings.mcap --rover " + kRover + " --out " + Fresh("x"));

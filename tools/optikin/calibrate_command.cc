@@ -262,16 +262,15 @@ void RunCalibrate(const CalibrateArgs& a) {
     }
   } else {
     std::fprintf(stderr,
-                 "note: %s has no reference/data.csv: the zero offsets cannot be told from the "
+                 "note: %s has no reference (reference/data.csv, or a bag's JointState): the "
+                 "zero offsets cannot be told from the "
                  "joint states and are held\n",
                  a.log.c_str());
   }
   if (!assumed.empty() && log.reference)
     std::fprintf(
-        stderr,
-        "note: %s/reference/sensors.yaml does not give the noise of %s; "
-        "assuming %.2f deg / %.1f mm\n",
-        a.log.c_str(),
+        stderr, "note: %s does not give the noise of %s; assuming %.2f deg / %.1f mm\n",
+        (log.is_bag() ? a.log + " (a bag)" : a.log + "/reference/sensors.yaml").c_str(),
         [&] {
           std::string s;
           for (const auto& n : assumed) s += (s.empty() ? "" : ", ") + n;
@@ -283,9 +282,14 @@ void RunCalibrate(const CalibrateArgs& a) {
   const calibrate::CalibrationResult res = calibrate::Calibrate(rover, frames, co);
 
   // The calibrated rover file, naming the camera it was calibrated with.
-  const std::string camera_used =
-      !a.camera.empty() ? a.camera
-                        : (!log.camera_file.empty() ? log.camera_file : rover.camera_file);
+  std::string camera_used = !a.camera.empty()
+                                ? a.camera
+                                : (!log.camera_file.empty() ? log.camera_file : rover.camera_file);
+  if (a.camera.empty() && log.camera_file.empty() && !log.camera_text.empty()) {
+    // A bag's CameraInfo: written beside the rover file, which names it.
+    camera_used = a.out + ".camera.yaml";
+    io::WriteFileWhole(camera_used, log.camera_text);
+  }
   const std::string camera_rel =
       fs::relative(fs::absolute(camera_used), out_dir).lexically_normal().string();
   {

@@ -74,7 +74,8 @@ struct Log {
   bool is_bag() const { return images != nullptr; }
 };
 
-// Reads and checks a log folder: the camera index (header, strictly increasing time stamps) and,
+// Reads and checks a log folder: the camera index (header, strictly increasing time stamps, at
+// least one frame) and,
 // when present, the reference and truth tables. Frames whose image file is missing are kept,
 // marked `missing`, and named in `warnings`; so is a table's last line cut short (no line end),
 // which is ignored. Throws InputError naming the file and line for anything else malformed,
