@@ -51,8 +51,8 @@ pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET GLOBAL libzstd)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET GLOBAL liblz4)
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET GLOBAL sqlite3)
 find_package(BZip2 REQUIRED)
-add_library(optikin_bag STATIC bag/bag.cc bag/bag_log.cc bag/codecs.cc bag/mcap.cc bag/messages.cc bag/ros1.cc
-                               bag/rosbag2_sqlite.cc)
+add_library(optikin_bag STATIC bag/bag.cc bag/bag_log.cc bag/codecs.cc bag/mcap.cc bag/messages.cc
+                               bag/ros1.cc bag/rosbag2_sqlite.cc bag/source.cc)
 target_link_libraries(optikin_bag PUBLIC optikin_io
                                   PRIVATE RosMessages::RosMessages PkgConfig::ZSTD PkgConfig::LZ4
                                           PkgConfig::SQLITE3 BZip2::BZip2 PkgConfig::LIBDEFLATE yaml-cpp

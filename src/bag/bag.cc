@@ -1,5 +1,6 @@
 #include "optikin/bag/bag.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -29,6 +30,10 @@ std::string Head(const std::string& path, std::size_t n) {
 }
 
 }  // namespace
+
+void Bag::Warn(const std::string& w) {
+  if (std::find(warnings_.begin(), warnings_.end(), w) == warnings_.end()) warnings_.push_back(w);
+}
 
 bool IsBag(const std::string& path) {
   std::error_code ec;

@@ -3,13 +3,9 @@
 // summary (schemas, channels, chunk indexes) and the chunks' message indexes used when present
 // and their CRC holds, a linear scan of the data section when not. Every CRC the file gives (each
 // chunk's, the data section's, the summary's) is checked; a zero CRC means "not computed".
-#include <fcntl.h>
 #include <libdeflate.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <cstring>
 #include <map>
 #include <mutex>
@@ -18,6 +14,7 @@
 #include "codecs.h"
 #include "optikin/bag/bag.h"
 #include "optikin/core/error.h"
+#include "source.h"
 
 namespace optikin::bag {
 // (A named namespace: the bag readers share a unity build.)
@@ -41,62 +38,6 @@ constexpr std::size_t kFooterSize = kRecordHead + 20;
 // A record larger than this is taken for damage, not read (a chunk of camera frames is a few MB;
 // a 4K frame uncompressed 48 MB).
 constexpr std::uint64_t kMaxRecord = kMaxChunkBytes;
-
-// The file's bytes: a file read at offsets (pread, safe from several threads) or a buffer.
-class Source {
- public:
-  virtual ~Source() = default;
-  virtual std::uint64_t size() const = 0;
-  // Reads exactly n bytes at `offset`; false when the file has fewer.
-  virtual bool ReadAt(std::uint64_t offset, std::size_t n, std::uint8_t* out) const = 0;
-};
-
-class FileSource : public Source {
- public:
-  explicit FileSource(const std::string& path) {
-    fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd_ < 0) throw IoError(path + ": cannot open: " + std::strerror(errno));
-    struct stat st {};
-    if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode)) {
-      ::close(fd_);
-      throw IoError(path + ": not a regular file");
-    }
-    size_ = std::uint64_t(st.st_size);
-  }
-  ~FileSource() override { ::close(fd_); }
-  std::uint64_t size() const override { return size_; }
-  bool ReadAt(std::uint64_t offset, std::size_t n, std::uint8_t* out) const override {
-    if (offset > size_ || n > size_ - offset) return false;
-    std::size_t done = 0;
-    while (done < n) {
-      const ssize_t k = ::pread(fd_, out + done, n - done, off_t(offset + done));
-      if (k <= 0) {
-        if (k < 0 && errno == EINTR) continue;
-        return false;
-      }
-      done += std::size_t(k);
-    }
-    return true;
-  }
-
- private:
-  int fd_ = -1;
-  std::uint64_t size_ = 0;
-};
-
-class MemorySource : public Source {
- public:
-  explicit MemorySource(std::vector<std::uint8_t> b) : b_(std::move(b)) {}
-  std::uint64_t size() const override { return b_.size(); }
-  bool ReadAt(std::uint64_t offset, std::size_t n, std::uint8_t* out) const override {
-    if (offset > b_.size() || n > b_.size() - offset) return false;
-    if (n > 0) std::memcpy(out, b_.data() + offset, n);
-    return true;
-  }
-
- private:
-  std::vector<std::uint8_t> b_;
-};
 
 std::uint32_t Crc32(const std::uint8_t* p, std::size_t n, std::uint32_t crc = 0) {
   return std::uint32_t(libdeflate_crc32(crc, p, n));
@@ -206,10 +147,6 @@ class McapBag : public Bag {
   }
 
  private:
-  void Warn(const std::string& w) {
-    if (std::find(warnings_.begin(), warnings_.end(), w) == warnings_.end()) warnings_.push_back(w);
-  }
-
   // Reads the record at `offset` (its body, in `body`), checking its opcode.
   bool ReadRecord(std::uint64_t offset, std::uint8_t op, std::vector<std::uint8_t>* body) const {
     std::uint8_t head[kRecordHead];
@@ -476,13 +413,12 @@ class McapBag : public Bag {
 }  // namespace mcap_reader
 
 std::unique_ptr<Bag> OpenMcap(const std::string& path) {
-  return std::make_unique<mcap_reader::McapBag>(std::make_unique<mcap_reader::FileSource>(path),
-                                                path);
+  return std::make_unique<mcap_reader::McapBag>(std::make_unique<FileSource>(path), path);
 }
 
 std::unique_ptr<Bag> OpenMcapBytes(std::vector<std::uint8_t> bytes, const std::string& name) {
-  return std::make_unique<mcap_reader::McapBag>(
-      std::make_unique<mcap_reader::MemorySource>(std::move(bytes)), name);
+  return std::make_unique<mcap_reader::McapBag>(std::make_unique<MemorySource>(std::move(bytes)),
+                                                name);
 }
 
 }  // namespace optikin::bag

@@ -7,12 +7,8 @@
 // what comes before any damage, and reads the counts from the index when it is whole. The
 // messages themselves are decoded with Debian's roscpp_serialization and sensor_msgs
 // (messages.cc).
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <cstring>
 #include <map>
 #include <mutex>
@@ -21,6 +17,7 @@
 #include "codecs.h"
 #include "optikin/bag/bag.h"
 #include "optikin/core/error.h"
+#include "source.h"
 
 namespace optikin::bag {
 // (A named namespace: the bag readers share a unity build.)
@@ -91,23 +88,12 @@ bool RecordAt(const std::uint8_t* b, std::size_t n, std::size_t at, Record* r) {
 
 class Ros1Bag : public Bag {
  public:
-  explicit Ros1Bag(const std::string& path) : Bag(path) {
-    fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd_ < 0) throw IoError(path + ": cannot open: " + std::strerror(errno));
-    struct stat st {};
-    if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode)) {
-      ::close(fd_);
-      throw IoError(path + ": not a regular file");
-    }
-    size_ = std::uint64_t(st.st_size);
+  explicit Ros1Bag(const std::string& path) : Bag(path), file_(path), size_(file_.size()) {
     char magic[kMagicSize];
     if (!ReadAt(0, kMagicSize, reinterpret_cast<std::uint8_t*>(magic)) ||
-        std::memcmp(magic, kMagic, kMagicSize) != 0) {
-      ::close(fd_);
+        std::memcmp(magic, kMagic, kMagicSize) != 0)
       throw InputError(path, "its first line", "a ROS 1 bag (it starts with #ROSBAG V2.0)");
-    }
   }
-  ~Ros1Bag() override { ::close(fd_); }
 
   std::string Format() const override { return "ROS 1 bag"; }
 
@@ -236,21 +222,7 @@ class Ros1Bag : public Bag {
 
  private:
   bool ReadAt(std::uint64_t offset, std::size_t n, std::uint8_t* out) const {
-    if (offset > size_ || n > size_ - offset) return false;
-    std::size_t done = 0;
-    while (done < n) {
-      const ssize_t k = ::pread(fd_, out + done, n - done, off_t(offset + done));
-      if (k <= 0) {
-        if (k < 0 && errno == EINTR) continue;
-        return false;
-      }
-      done += std::size_t(k);
-    }
-    return true;
-  }
-
-  void Warn(const std::string& w) {
-    if (std::find(warnings_.begin(), warnings_.end(), w) == warnings_.end()) warnings_.push_back(w);
+    return file_.ReadAt(offset, n, out);
   }
 
   static bool Unchunk(const Fields& h, const std::uint8_t* data, std::size_t n,
@@ -371,7 +343,7 @@ class Ros1Bag : public Bag {
     return true;
   }
 
-  int fd_ = -1;
+  FileSource file_;
   std::uint64_t size_ = 0;
   std::vector<Topic> topics_;
   std::map<std::uint32_t, std::size_t> conn_topic_;

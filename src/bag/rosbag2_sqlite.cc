@@ -183,10 +183,6 @@ class SqliteBag : public Bag {
   }
 
  private:
-  void Warn(const std::string& w) {
-    if (std::find(warnings_.begin(), warnings_.end(), w) == warnings_.end()) warnings_.push_back(w);
-  }
-
   static bool Unzstd(const std::uint8_t* p, std::size_t n, std::vector<std::uint8_t>* out) {
     const unsigned long long size = ZSTD_getFrameContentSize(p, n);
     if (size == ZSTD_CONTENTSIZE_ERROR || size == ZSTD_CONTENTSIZE_UNKNOWN || size > (1ull << 32))

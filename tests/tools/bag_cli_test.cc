@@ -2,7 +2,6 @@
 // that takes a log folder takes a bag, `optikin log info` and `optikin log import`, and the
 // errors a wrong bag gets.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <array>
 #include <cstdio>
@@ -11,25 +10,14 @@
 #include <sstream>
 #include <string>
 
+#include "run_optikin.h"
+
 namespace optikin_bag_cli_test {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int code;
-  std::string out;  // stdout and stderr together
-};
-
-Result RunOptikin(const std::string& args) {
-  const std::string cmd = std::string(OPTIKIN_BINARY) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+using optikin_cli_testing::Result;
+using optikin_cli_testing::RunOptikin;
 
 const std::string kBags = std::string(OPTIKIN_TEST_DATA_DIR) + "/bags/";
 const std::string kRover = std::string(OPTIKIN_SOURCE_DIR) + "/calib/rover.yaml";

@@ -19,31 +19,15 @@
 #include "optikin/io/log.h"
 #include "optikin/io/rover_io.h"
 #include "optikin/io/states_io.h"
+#include "run_optikin.h"
 
 namespace {
 
 namespace io = optikin::io;
 
-struct Result {
-  int code;
-  std::string out;  // stdout and stderr together
-};
-
-// A shell command's exit code and output (stdout and stderr together).
-Result RunShell(const std::string& command) {
-  const std::string cmd = command + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
-Result RunOptikin(const std::string& args) {
-  return RunShell(std::string(OPTIKIN_BINARY) + " " + args);
-}
+using optikin_cli_testing::Result;
+using optikin_cli_testing::RunOptikin;
+using optikin_cli_testing::RunShell;
 
 const std::string kData = std::string(OPTIKIN_TEST_DATA_DIR) + "/cameras/";
 

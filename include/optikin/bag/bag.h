@@ -62,6 +62,8 @@ class Bag {
 
  protected:
   explicit Bag(std::string path) : path_(std::move(path)) {}
+  // Adds a warning, once however often the same thing is found.
+  void Warn(const std::string& w);
   std::string path_;
   std::vector<std::string> warnings_;
 };
