@@ -30,10 +30,10 @@ class BagFrames : public io::FrameImages {
       : bag_(std::move(bag)), topic_(std::move(topic)), frames_(std::move(frames)) {}
   Image Read(const io::CameraFrame& frame) const override {
     const std::string where = Name(frame);
-    const std::vector<std::uint8_t> bytes = bag_->Read(At(frame).ref);
-    return ToRgb(DecodeImage(bytes.data(), bytes.size(), topic_.serialization,
-                             KindOfType(topic_.type), where),
-                 where);
+    const Bytes bytes = bag_->Read(At(frame).ref);
+    return ToRgb(
+        DecodeImage(bytes.data, bytes.size, topic_.serialization, KindOfType(topic_.type), where),
+        where);
   }
   std::string Name(const io::CameraFrame& frame) const override {
     return bag_->path() + ": " + topic_.name + " message " + std::to_string(At(frame).index);

@@ -121,28 +121,33 @@ class McapBag : public Bag {
     LinearScan(on_message);
   }
 
-  std::vector<std::uint8_t> Read(const MessageRef& ref) const override {
-    std::vector<std::uint8_t> out(ref.c);
+  Bytes Read(const MessageRef& ref) const override {
     if (ref.a == 0) {
+      std::vector<std::uint8_t> out(ref.c);
       if (!src_->ReadAt(ref.b, ref.c, out.data()))
         throw InputError(path_, "message at byte " + std::to_string(ref.b), "a readable message");
-      return out;
+      return Bytes::Own(std::move(out));
     }
     std::lock_guard<std::mutex> lock(cache_mutex_);
-    if (cached_chunk_ != ref.a) {
-      std::vector<std::uint8_t> rec;
-      std::vector<std::uint8_t> records;
-      std::vector<std::string> ignored;
-      if (!ReadRecord(ref.a - 1, kChunk, &rec) || !DecompressQuiet(rec, &records, nullptr))
+    ChunkCache::Chunk chunk = cache_.Get(ref.a);
+    if (!chunk) {
+      // (The chunk record read into a buffer kept from read to read: a fresh 4 MB each time
+      // costs its page faults and zeroing on every chunk.)
+      std::vector<std::uint8_t> records = cache_.TakeSpare();
+      if (!ReadRecord(ref.a - 1, kChunk, &read_buffer_) ||
+          !DecompressQuiet(read_buffer_, &records, nullptr))
         throw InputError(path_, "chunk at byte " + std::to_string(ref.a - 1),
                          "a chunk that reads and decompresses (it did when the bag was indexed)");
-      cache_ = std::move(records);
-      cached_chunk_ = ref.a;
+      chunk = std::make_shared<const std::vector<std::uint8_t>>(std::move(records));
+      cache_.Put(ref.a, chunk);
     }
-    if (ref.b > cache_.size() || ref.c > cache_.size() - ref.b)
+    if (ref.b > chunk->size() || ref.c > chunk->size() - ref.b)
       throw InputError(path_, "chunk at byte " + std::to_string(ref.a - 1),
                        "a message inside the chunk");
-    std::memcpy(out.data(), cache_.data() + ref.b, ref.c);
+    Bytes out;
+    out.owner = chunk;  // the chunk lives while the message is used, whatever is read next
+    out.data = chunk->data() + ref.b;
+    out.size = std::size_t(ref.c);
     return out;
   }
 
@@ -406,8 +411,8 @@ class McapBag : public Bag {
   bool summary_ok_ = false;
   std::vector<ChunkInfo> chunks_;
   mutable std::mutex cache_mutex_;
-  mutable std::uint64_t cached_chunk_ = 0;
-  mutable std::vector<std::uint8_t> cache_;
+  mutable ChunkCache cache_;
+  mutable std::vector<std::uint8_t> read_buffer_;
 };
 
 }  // namespace mcap_reader

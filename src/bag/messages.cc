@@ -2,8 +2,6 @@
 
 #include <ros/serialization.h>
 #include <sensor_msgs/CameraInfo.h>
-#include <sensor_msgs/CompressedImage.h>
-#include <sensor_msgs/Image.h>
 #include <sensor_msgs/JointState.h>
 
 #include <cstdio>
@@ -57,11 +55,12 @@ class Cdr {
     if (!s.empty() && s.back() == '\0') s.pop_back();
     return s;
   }
-  std::vector<std::uint8_t> Bytes() {
-    const std::uint32_t n = Count(1);
-    std::vector<std::uint8_t> b(c_.here(), c_.here() + n);
-    c_.Skip(n);
-    return b;
+  // A sequence<uint8> where it lies, without copying it.
+  void View(const std::uint8_t** p, std::size_t* n) {
+    const std::uint32_t k = Count(1);
+    *p = c_.here();
+    *n = k;
+    c_.Skip(k);
   }
   std::vector<double> Doubles() {
     const std::uint32_t n = Count(8);
@@ -134,20 +133,32 @@ ImageMessage DecodeImage(const std::uint8_t* data, std::size_t size, Serializati
   ImageMessage m;
   m.compressed = kind == MessageKind::kCompressedImage;
   if (s == Serialization::kRos1) {
-    if (m.compressed) {
-      auto r = Ros1<sensor_msgs::CompressedImage>(data, size, where, "CompressedImage");
-      m.stamp_ns = Ros1Stamp(r.header.stamp);
-      m.format = r.format;
-      m.data = std::move(r.data);
-    } else {
-      auto r = Ros1<sensor_msgs::Image>(data, size, where, "Image");
-      m.stamp_ns = Ros1Stamp(r.header.stamp);
-      m.height = r.height;
-      m.width = r.width;
-      m.encoding = r.encoding;
-      m.big_endian = r.is_bigendian != 0;
-      m.step = r.step;
-      m.data = std::move(r.data);
+    // Read in place, as CDR images are: sensor_msgs would copy a frame's megabytes into its
+    // vector (5% of replay's rate, tools/bench/bag_bench.py). The layout is sensor_msgs':
+    // header (seq, stamp, frame_id), then the fields below, each string and array with a u32
+    // length first.
+    try {
+      Cursor c(data, size);
+      c.U32();  // seq
+      const std::uint32_t sec = c.U32(), nsec = c.U32();
+      m.stamp_ns = TimestampNs(sec) * 1000000000 + TimestampNs(nsec);
+      c.String32();  // frame_id
+      if (m.compressed) {
+        m.format = c.String32();
+      } else {
+        m.height = c.U32();
+        m.width = c.U32();
+        m.encoding = c.String32();
+        m.big_endian = c.U8() != 0;
+        m.step = c.U32();
+      }
+      const std::uint32_t n = c.U32();
+      c.Need(n);
+      m.bytes = c.here();
+      m.size = n;
+    } catch (const Truncated& e) {
+      const char* type = m.compressed ? "CompressedImage" : "Image";
+      throw InputError(where, type, std::string("a ROS 1 ") + type + " message (" + e.what() + ")");
     }
     return m;
   }
@@ -156,16 +167,16 @@ ImageMessage DecodeImage(const std::uint8_t* data, std::size_t size, Serializati
     m.stamp_ns = c.Header();
     if (m.compressed) {
       m.format = c.Str();
-      m.data = c.Bytes();
-      return m;
+      c.View(&m.bytes, &m.size);
+      return std::move(m);
     }
     m.height = c.Prim<std::uint32_t>();
     m.width = c.Prim<std::uint32_t>();
     m.encoding = c.Str();
     m.big_endian = c.Prim<std::uint8_t>() != 0;
     m.step = c.Prim<std::uint32_t>();
-    m.data = c.Bytes();
-    return m;
+    c.View(&m.bytes, &m.size);
+    return std::move(m);
   });
 }
 
@@ -248,11 +259,11 @@ Image ToRgb(const ImageMessage& m, const std::string& where) {
     // PNG through optikin's fast decoder first, as a log folder's frames are (the same pixels
     // as OpenCV's, io/png.h); the rest through OpenCV.
     Image fast;
-    if (io::DecodePngFast(m.data.data(), m.data.size(), &fast)) return fast;
-    const cv::Mat buf(1, int(m.data.size()), CV_8U, const_cast<std::uint8_t*>(m.data.data()));
+    if (io::DecodePngFast(m.bytes, m.size, &fast)) return fast;
+    const cv::Mat buf(1, int(m.size), CV_8U, const_cast<std::uint8_t*>(m.bytes));
     cv::Mat bgr;
     try {
-      if (!m.data.empty()) bgr = cv::imdecode(buf, cv::IMREAD_COLOR);
+      if (m.size > 0) bgr = cv::imdecode(buf, cv::IMREAD_COLOR);
     } catch (const cv::Exception&) {
       bgr.release();
     }
@@ -276,13 +287,13 @@ Image ToRgb(const ImageMessage& m, const std::string& where) {
     const std::size_t bytes_per_px = std::size_t(channels) * (depth == CV_16U ? 2 : 1);
     if (m.width == 0 || m.height == 0 || m.width > 65536 || m.height > 65536 ||
         std::size_t(m.step) < std::size_t(m.width) * bytes_per_px ||
-        m.data.size() < std::size_t(m.step) * (m.height - 1) + std::size_t(m.width) * bytes_per_px)
+        m.size < std::size_t(m.step) * (m.height - 1) + std::size_t(m.width) * bytes_per_px)
       throw InputError(where, "data",
                        std::to_string(m.width) + " x " + std::to_string(m.height) + " " + e +
                            " pixels with a step of " + std::to_string(m.step) + " (" +
-                           std::to_string(m.data.size()) + " bytes given)");
+                           std::to_string(m.size) + " bytes given)");
     cv::Mat raw(int(m.height), int(m.width), CV_MAKETYPE(depth, channels),
-                const_cast<std::uint8_t*>(m.data.data()), m.step);
+                const_cast<std::uint8_t*>(m.bytes), m.step);
     cv::Mat eight;
     if (depth == CV_16U) {
       cv::Mat w = raw.clone();

@@ -185,19 +185,21 @@ class Ros1Bag : public Bag {
     }
   }
 
-  std::vector<std::uint8_t> Read(const MessageRef& ref) const override {
-    std::vector<std::uint8_t> out(ref.c);
+  Bytes Read(const MessageRef& ref) const override {
     if (ref.a == 0) {
+      std::vector<std::uint8_t> out(ref.c);
       if (!ReadAt(ref.b, ref.c, out.data()))
         throw InputError(path_, "message at byte " + std::to_string(ref.b), "a readable message");
-      return out;
+      return Bytes::Own(std::move(out));
     }
     std::lock_guard<std::mutex> lock(cache_mutex_);
-    if (cached_ != ref.a) {
+    ChunkCache::Chunk chunk = cache_.Get(ref.a);
+    if (!chunk) {
       const std::uint64_t at = ref.a - 1;
       std::uint8_t len[4];
       std::uint32_t hl = 0, dl = 0;
-      std::vector<std::uint8_t> rec;
+      std::vector<std::uint8_t>& rec = read_buffer_;  // kept from read to read (mcap.cc)
+      std::vector<std::uint8_t> records = cache_.TakeSpare();
       Fields h;
       std::string why = "a chunk that reads (it did when the bag was indexed)";
       bool ok = ReadAt(at, 4, len);
@@ -208,15 +210,19 @@ class Ros1Bag : public Bag {
       if (ok) {
         rec.resize(std::size_t(hl) + dl);
         ok = ReadAt(at + 4, hl, rec.data()) && ReadAt(at + 8 + hl, dl, rec.data() + hl) &&
-             ParseFields(rec.data(), hl, &h) && Unchunk(h, rec.data() + hl, dl, &cache_, &why);
+             ParseFields(rec.data(), hl, &h) && Unchunk(h, rec.data() + hl, dl, &records, &why);
       }
       if (!ok) throw InputError(path_, "chunk at byte " + std::to_string(at), why);
-      cached_ = ref.a;
+      chunk = std::make_shared<const std::vector<std::uint8_t>>(std::move(records));
+      cache_.Put(ref.a, chunk);
     }
-    if (ref.b > cache_.size() || ref.c > cache_.size() - ref.b)
+    if (ref.b > chunk->size() || ref.c > chunk->size() - ref.b)
       throw InputError(path_, "chunk at byte " + std::to_string(ref.a - 1),
                        "a message inside the chunk");
-    std::memcpy(out.data(), cache_.data() + ref.b, ref.c);
+    Bytes out;
+    out.owner = chunk;  // the chunk lives while the message is used, whatever is read next
+    out.data = chunk->data() + ref.b;
+    out.size = std::size_t(ref.c);
     return out;
   }
 
@@ -349,8 +355,8 @@ class Ros1Bag : public Bag {
   std::map<std::uint32_t, std::size_t> conn_topic_;
   bool counted_ = false, counting_ = false;
   mutable std::mutex cache_mutex_;
-  mutable std::uint64_t cached_ = 0;
-  mutable std::vector<std::uint8_t> cache_;
+  mutable ChunkCache cache_;
+  mutable std::vector<std::uint8_t> read_buffer_;
 };
 
 }  // namespace ros1_reader

@@ -161,7 +161,7 @@ class SqliteBag : public Bag {
     }
   }
 
-  std::vector<std::uint8_t> Read(const MessageRef& ref) const override {
+  Bytes Read(const MessageRef& ref) const override {
     std::lock_guard<std::mutex> lock(mutex_);
     if (ref.a >= dbs_.size()) throw InputError(path_, "message", "a message of this bag");
     const Db& d = dbs_[ref.a];
@@ -176,10 +176,10 @@ class SqliteBag : public Bag {
     if (compressed_messages_) {
       if (!Unzstd(blob, n, &out))
         throw InputError(d.path, "message " + std::to_string(ref.b), "a zstd frame");
-      return out;
+      return Bytes::Own(std::move(out));
     }
     out.assign(blob, blob + n);
-    return out;
+    return Bytes::Own(std::move(out));
   }
 
  private:

@@ -3,7 +3,9 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace optikin::bag {
@@ -39,6 +41,42 @@ class MemorySource : public Source {
 
  private:
   std::vector<std::uint8_t> b_;
+};
+
+// The last few chunks decompressed, most recent first. Two decoding threads read frames one after
+// the other and, at a chunk's end, from two chunks at once: with one chunk kept, each would
+// evict the other's and decompress it again. Not thread-safe: the reader's lock guards it.
+class ChunkCache {
+ public:
+  using Chunk = std::shared_ptr<const std::vector<std::uint8_t>>;
+  Chunk Get(std::uint64_t key) {
+    for (std::size_t k = 0; k < entries_.size(); ++k)
+      if (entries_[k].first == key) {
+        std::pair<std::uint64_t, Chunk> hit = std::move(entries_[k]);
+        entries_.erase(entries_.begin() + long(k));
+        entries_.insert(entries_.begin(), std::move(hit));
+        return entries_.front().second;
+      }
+    return nullptr;
+  }
+  void Put(std::uint64_t key, Chunk chunk) {
+    entries_.insert(entries_.begin(), {key, std::move(chunk)});
+    if (entries_.size() > kEntries) {
+      // An evicted chunk no message holds any more lends its memory to the next one: a fresh
+      // megabyte buffer per chunk costs its page faults (~5% of replay's rate).
+      if (entries_.back().second.use_count() == 1)
+        spare_ =
+            std::move(*std::const_pointer_cast<std::vector<std::uint8_t>>(entries_.back().second));
+      entries_.pop_back();
+    }
+  }
+  // A buffer to decompress the next chunk into (empty, or an evicted chunk's).
+  std::vector<std::uint8_t> TakeSpare() { return std::move(spare_); }
+
+ private:
+  static constexpr std::size_t kEntries = 3;
+  std::vector<std::pair<std::uint64_t, Chunk>> entries_;
+  std::vector<std::uint8_t> spare_;
 };
 
 }  // namespace optikin::bag

@@ -218,7 +218,7 @@ TEST(ToRgb, AnEncodingItDoesNotKnowOrTooFewBytesIsAnInputError) {
   m.height = 3;
   m.step = 12;
   m.encoding = "yuv422";
-  m.data.assign(36, 0);
+  m.Own(std::vector<std::uint8_t>(36, 0));
   try {
     ToRgb(m, "bag: /cam message 3");
     FAIL();
@@ -227,11 +227,11 @@ TEST(ToRgb, AnEncodingItDoesNotKnowOrTooFewBytesIsAnInputError) {
     EXPECT_NE(std::string(e.what()).find("yuv422"), std::string::npos);
   }
   m.encoding = "rgb8";
-  m.data.resize(35);
+  m.size = 35;
   EXPECT_THROW(ToRgb(m, "x"), InputError);
   m.compressed = true;
   m.format = "jpeg";
-  m.data.assign(100, 7);
+  m.Own(std::vector<std::uint8_t>(100, 7));
   EXPECT_THROW(ToRgb(m, "x"), InputError);
 }
 

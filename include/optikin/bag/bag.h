@@ -35,6 +35,24 @@ struct MessageRef {
   std::uint64_t a = 0, b = 0, c = 0;
 };
 
+// A message's bytes read again: a view into a buffer `owner` keeps alive (a decompressed chunk
+// that other reads share, or the message's own copy), so a frame's megabytes are not copied.
+struct Bytes {
+  std::shared_ptr<const std::vector<std::uint8_t>> owner;
+  const std::uint8_t* data = nullptr;
+  std::size_t size = 0;
+  std::vector<std::uint8_t> Copy() const { return {data, data + size}; }
+  // The whole of a buffer of its own.
+  static Bytes Own(std::vector<std::uint8_t> b) {
+    Bytes r;
+    auto p = std::make_shared<const std::vector<std::uint8_t>>(std::move(b));
+    r.data = p->data();
+    r.size = p->size();
+    r.owner = std::move(p);
+    return r;
+  }
+};
+
 struct Message {
   std::size_t topic = 0;       // index into Topics()
   TimestampNs receive_ns = 0;  // the recorder's time (ROS 1 bag time, MCAP log_time, rosbag2's)
@@ -56,7 +74,7 @@ class Bag {
   virtual void Scan(const std::vector<std::size_t>& topics,
                     const std::function<void(const Message&)>& f) = 0;
   // A message's bytes, from the reference Scan gave. Safe to call from several threads.
-  virtual std::vector<std::uint8_t> Read(const MessageRef& ref) const = 0;
+  virtual Bytes Read(const MessageRef& ref) const = 0;
   // What was skipped, one line each.
   const std::vector<std::string>& warnings() const { return warnings_; }
 

@@ -1,7 +1,8 @@
 // The four ROS message types optikin reads from a bag (sensor_msgs Image, CompressedImage,
 // CameraInfo and JointState), decoded from ROS 2's CDR (our own decoder, XCDR1 little- and
-// big-endian) or ROS 1's serialisation (Debian's roscpp_serialization and sensor_msgs), and an
-// image message made into an RGB image (docs/log-format.md, "Bags": the encodings).
+// big-endian) or ROS 1's serialisation (CameraInfo and JointState through Debian's
+// roscpp_serialization and sensor_msgs; images read in place, their megabytes not copied), and
+// an image message made into an RGB image (docs/log-format.md, "Bags": the encodings).
 #pragma once
 
 #include <array>
@@ -29,7 +30,22 @@ struct ImageMessage {
   bool big_endian = false;
   // sensor_msgs/CompressedImage: "jpeg", "png", or image_transport's "rgb8; jpeg compressed bgr8"
   std::string format;
-  std::vector<std::uint8_t> data;
+  // The pixels, or the compressed file: a view into the bytes DecodeImage was given (no copy of
+  // a frame's megabytes), or into `owned` (Own). Valid while those live; moving the message
+  // keeps it valid, so copying is not allowed.
+  const std::uint8_t* bytes = nullptr;
+  std::size_t size = 0;
+  std::vector<std::uint8_t> owned;
+  void Own(std::vector<std::uint8_t> b) {
+    owned = std::move(b);
+    bytes = owned.data();
+    size = owned.size();
+  }
+  ImageMessage() = default;
+  ImageMessage(ImageMessage&&) = default;
+  ImageMessage& operator=(ImageMessage&&) = default;
+  ImageMessage(const ImageMessage&) = delete;
+  ImageMessage& operator=(const ImageMessage&) = delete;
 };
 
 struct CameraInfoMessage {
