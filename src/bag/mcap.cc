@@ -141,14 +141,7 @@ class McapBag : public Bag {
       chunk = std::make_shared<const std::vector<std::uint8_t>>(std::move(records));
       cache_.Put(ref.a, chunk);
     }
-    if (ref.b > chunk->size() || ref.c > chunk->size() - ref.b)
-      throw InputError(path_, "chunk at byte " + std::to_string(ref.a - 1),
-                       "a message inside the chunk");
-    Bytes out;
-    out.owner = chunk;  // the chunk lives while the message is used, whatever is read next
-    out.data = chunk->data() + ref.b;
-    out.size = std::size_t(ref.c);
-    return out;
+    return MessageInChunk(chunk, ref, path_);
   }
 
  private:

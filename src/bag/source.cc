@@ -44,4 +44,16 @@ bool MemorySource::ReadAt(std::uint64_t offset, std::size_t n, std::uint8_t* out
   return true;
 }
 
+Bytes MessageInChunk(const ChunkCache::Chunk& chunk, const MessageRef& ref,
+                     const std::string& path) {
+  if (ref.b > chunk->size() || ref.c > chunk->size() - ref.b)
+    throw InputError(path, "chunk at byte " + std::to_string(ref.a - 1),
+                     "a message inside the chunk");
+  Bytes out;
+  out.owner = chunk;  // the chunk lives while the message is used, whatever is read next
+  out.data = chunk->data() + ref.b;
+  out.size = std::size_t(ref.c);
+  return out;
+}
+
 }  // namespace optikin::bag

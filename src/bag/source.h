@@ -8,6 +8,8 @@
 #include <utility>
 #include <vector>
 
+#include "optikin/bag/bag.h"
+
 namespace optikin::bag {
 
 class Source {
@@ -78,5 +80,10 @@ class ChunkCache {
   std::vector<std::pair<std::uint64_t, Chunk>> entries_;
   std::vector<std::uint8_t> spare_;
 };
+
+// The message at ref.b, ref.c bytes long, in a decompressed chunk (ref.a - 1 its record's byte),
+// as a view the chunk is kept alive for. Throws InputError naming `path` when it is not inside.
+Bytes MessageInChunk(const ChunkCache::Chunk& chunk, const MessageRef& ref,
+                     const std::string& path);
 
 }  // namespace optikin::bag
