@@ -40,7 +40,8 @@ inline void Exercise(bag::Bag& b) {
   });
   for (const auto& [ref, bytes] : seen) {
     try {
-      if (b.Read(ref).Copy() != bytes) Fail("a message read again differs from the one scanned", "");
+      if (b.Read(ref).Copy() != bytes)
+        Fail("a message read again differs from the one scanned", "");
     } catch (const Error&) {
     }
   }
