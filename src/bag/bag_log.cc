@@ -11,6 +11,7 @@
 #include "optikin/bag/bag.h"
 #include "optikin/bag/messages.h"
 #include "optikin/core/error.h"
+#include "optikin/io/files.h"
 
 namespace optikin::bag {
 namespace {
@@ -22,6 +23,10 @@ struct FrameRef {
   MessageRef ref;
   std::size_t index = 0;  // the message's place on its topic
 };
+
+std::string Describe(const std::string& path, const Topic& t, std::size_t index) {
+  return path + ": " + t.name + " message " + std::to_string(index);
+}
 
 // A bag's frames, each decoded when read.
 class BagFrames : public io::FrameImages {
@@ -36,7 +41,7 @@ class BagFrames : public io::FrameImages {
         where);
   }
   std::string Name(const io::CameraFrame& frame) const override {
-    return bag_->path() + ": " + topic_.name + " message " + std::to_string(At(frame).index);
+    return Describe(bag_->path(), topic_, At(frame).index);
   }
 
  private:
@@ -88,10 +93,6 @@ std::size_t ChooseTopic(const Bag& bag, const std::vector<Topic>& topics,
     throw UsageError(bag.path() + " has " + std::to_string(of_kind.size()) + " " + what +
                      " topics (" + TopicList(topics, of_kind) + "): choose one with " + option);
   return std::string::npos;
-}
-
-std::string Describe(const std::string& path, const Topic& t, std::size_t index) {
-  return path + ": " + t.name + " message " + std::to_string(index);
 }
 
 }  // namespace
@@ -350,17 +351,17 @@ std::size_t ImportBag(const io::Log& log, const std::string& out_dir,
     io::WriteImage((fs::path(out_dir) / "cam0" / "data" / f.filename).string(), im);
     written.push_back(f);
   }
+  if (written.empty())
+    throw InputError(log.dir, "frames",
+                     "at least one frame that decodes (none of " +
+                         std::to_string(log.frames.size()) + " did): nothing imported");
   io::WriteCameraIndex((fs::path(out_dir) / "cam0" / "data.csv").string(), written);
   if (log.reference) {
     fs::create_directories(fs::path(out_dir) / "reference");
     io::WriteJointTable((fs::path(out_dir) / "reference" / "data.csv").string(), *log.reference);
   }
-  if (!log.camera_text.empty()) {
-    std::FILE* f = std::fopen((fs::path(out_dir) / "camera.yaml").string().c_str(), "wb");
-    if (!f) throw IoError(out_dir + "/camera.yaml: cannot write");
-    std::fwrite(log.camera_text.data(), 1, log.camera_text.size(), f);
-    std::fclose(f);
-  }
+  if (!log.camera_text.empty())
+    io::WriteFileWhole((fs::path(out_dir) / "camera.yaml").string(), log.camera_text);
   return written.size();
 }
 

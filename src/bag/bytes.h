@@ -9,6 +9,11 @@
 
 namespace optikin::bag {
 
+// A ROS time (seconds and nanoseconds) in nanoseconds.
+inline std::int64_t StampNs(std::int64_t sec, std::uint32_t nsec) {
+  return sec * 1000000000 + std::int64_t(nsec);
+}
+
 struct Truncated : std::runtime_error {
   using std::runtime_error::runtime_error;
 };

@@ -30,7 +30,6 @@ enum Op : std::uint8_t {
   kChunk = 0x06,
   kMessageIndex = 0x07,
   kChunkIndex = 0x08,
-  kStatistics = 0x0B,
   kDataEnd = 0x0F,
 };
 constexpr std::size_t kRecordHead = 9;  // opcode and u64 length
@@ -45,7 +44,6 @@ std::uint32_t Crc32(const std::uint8_t* p, std::size_t n, std::uint32_t crc = 0)
 
 struct ChunkInfo {
   std::uint64_t offset = 0;  // of the chunk record
-  std::uint64_t length = 0;  // of the whole record, its opcode and length included
   std::map<std::uint16_t, std::uint64_t> message_index_offsets;
 };
 
@@ -90,11 +88,7 @@ class McapBag : public Bag {
       const auto it = channel_topic_.find(channel);
       if (it == channel_topic_.end()) return;  // a channel never defined: nothing to name it by
       Topic& t = topics_[it->second];
-      if (counting) {
-        if (t.count == 0 || TimestampNs(log_time) < t.first_ns) t.first_ns = TimestampNs(log_time);
-        t.last_ns = std::max(t.last_ns, TimestampNs(log_time));
-        ++t.count;
-      }
+      if (counting) t.Count(TimestampNs(log_time));
       if (want.size() != topics_.size()) mark();  // a channel added since
       if (!wanted(it->second)) return;
       Message m;
@@ -106,13 +100,12 @@ class McapBag : public Bag {
       f(m);
     };
     if (summary_ok_ && !chunks_.empty()) {
+      std::vector<std::uint8_t> rec, records;  // reused from chunk to chunk
       for (const ChunkInfo& ch : chunks_) {
-        std::vector<std::uint8_t> rec;
         if (!ReadRecord(ch.offset, kChunk, &rec)) {
           Warn("chunk at byte " + std::to_string(ch.offset) + " cannot be read: skipped");
           continue;
         }
-        std::vector<std::uint8_t> records;
         if (!Decompress(rec, ch.offset, &records)) continue;
         ScanRecords(records, ch.offset + 1, on_message);
       }
@@ -175,7 +168,7 @@ class McapBag : public Bag {
       const std::uint32_t crc = c.U32();
       const std::string compression = c.String32();
       const std::uint64_t n = c.U64();
-      c.Need(std::size_t(std::min<std::uint64_t>(n, kMaxRecord + 1)));
+      if (n > c.left()) throw Truncated("records longer than the chunk");
       if (!bag::Decompress(compression, c.here(), std::size_t(n), size, out, why)) return false;
       if (crc != 0 && Crc32(out->data(), out->size()) != crc) {
         if (why) *why = "its CRC does not match its records";
@@ -224,7 +217,6 @@ class McapBag : public Bag {
         Cursor head(records.data() + at, records.size() - at);
         const std::uint8_t op = head.U8();
         const std::uint64_t len = head.U64();
-        head.Need(std::size_t(std::min<std::uint64_t>(len, kMaxRecord)));
         if (len > head.left()) throw Truncated("record longer than its chunk");
         Cursor c(head.here(), std::size_t(len));
         if (op == kSchema) OnSchema(c);
@@ -244,7 +236,7 @@ class McapBag : public Bag {
     std::uint64_t at = 8;
     const std::uint64_t size = src_->size();
     std::uint32_t crc = Crc32(kMagic, 8);
-    std::vector<std::uint8_t> rec;
+    std::vector<std::uint8_t> rec, records;  // reused from record to record
     bool header_seen = false;
     while (true) {
       std::uint8_t head[kRecordHead];
@@ -284,10 +276,7 @@ class McapBag : public Bag {
         if (op == kSchema) OnSchema(c);
         if (op == kChannel) OnChannel(c);
         if (op == kMessage) on_message(c, 0, std::size_t(at + kRecordHead));
-        if (op == kChunk) {
-          std::vector<std::uint8_t> records;
-          if (Decompress(rec, at, &records)) ScanRecords(records, at + 1, on_message);
-        }
+        if (op == kChunk && Decompress(rec, at, &records)) ScanRecords(records, at + 1, on_message);
       } catch (const Truncated& e) {
         Warn("record at byte " + std::to_string(at) + " cut short inside (" + e.what() +
              "): skipped");
@@ -337,7 +326,7 @@ class McapBag : public Bag {
           c.U64();  // message start time
           c.U64();  // message end time
           ch.offset = c.U64();
-          ch.length = c.U64();
+          c.U64();  // the chunk record's length
           const std::uint32_t map_len = c.U32();
           Cursor m(c.here(), std::min<std::size_t>(map_len, c.left()));
           c.Skip(map_len);
@@ -382,11 +371,8 @@ class McapBag : public Bag {
           const std::uint32_t n = c.U32();
           Cursor e(c.here(), std::min<std::size_t>(n, c.left()));
           while (e.left() >= 16) {
-            const TimestampNs time = TimestampNs(e.U64());
-            e.U64();
-            if (x.count == 0 || time < x.first_ns) x.first_ns = time;
-            x.last_ns = std::max(x.last_ns, time);
-            ++x.count;
+            x.Count(TimestampNs(e.U64()));
+            e.U64();  // the message's offset in its chunk
           }
         } catch (const Truncated&) {
           return false;

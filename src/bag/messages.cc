@@ -4,6 +4,7 @@
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/JointState.h>
 
+#include <cctype>
 #include <cstdio>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -19,13 +20,12 @@ namespace {
 // little-endian), then each primitive aligned to its size counted from after that header.
 class Cdr {
  public:
-  Cdr(const std::uint8_t* data, std::size_t size, const std::string& where)
-      : c_(data, size), where_(where) {
-    if (size < 4) throw InputError(where_, "CDR header", "4 bytes of encapsulation header");
+  Cdr(const std::uint8_t* data, std::size_t size, const std::string& where) : c_(data, size) {
+    if (size < 4) throw InputError(where, "CDR header", "4 bytes of encapsulation header");
     const std::uint8_t kind = data[1];
     if (data[0] != 0 || kind > 1)
       throw InputError(
-          where_, "CDR header",
+          where, "CDR header",
           "plain CDR (encapsulation 0x0000 or 0x0001), got 0x" + Hex(data[0]) + Hex(kind));
     big_endian_ = kind == 0;
     c_.Skip(4);
@@ -72,7 +72,7 @@ class Cdr {
     const std::int32_t sec = Prim<std::int32_t>();
     const std::uint32_t nsec = Prim<std::uint32_t>();
     Str();  // frame_id
-    return TimestampNs(sec) * 1000000000 + TimestampNs(nsec);
+    return StampNs(sec, nsec);
   }
 
  private:
@@ -86,9 +86,15 @@ class Cdr {
     c_.Skip((n - off % n) % n);
   }
   Cursor c_;
-  std::string where_;
   bool big_endian_ = false;
 };
+
+// A ROS 1 header's stamp: seq, then the stamp's seconds and nanoseconds (frame_id left unread).
+TimestampNs Ros1HeaderStamp(Cursor& c) {
+  c.U32();  // seq
+  const std::uint32_t sec = c.U32(), nsec = c.U32();
+  return StampNs(sec, nsec);
+}
 
 template <typename Msg>
 Msg Ros1(const std::uint8_t* data, std::size_t size, const std::string& where, const char* type) {
@@ -102,9 +108,7 @@ Msg Ros1(const std::uint8_t* data, std::size_t size, const std::string& where, c
   return m;
 }
 
-TimestampNs Ros1Stamp(const ros::Time& t) {
-  return TimestampNs(t.sec) * 1000000000 + TimestampNs(t.nsec);
-}
+TimestampNs Ros1Stamp(const ros::Time& t) { return StampNs(t.sec, t.nsec); }
 
 template <typename F>
 auto Guard(const std::string& where, const char* type, F f) -> decltype(f()) {
@@ -139,9 +143,7 @@ ImageMessage DecodeImage(const std::uint8_t* data, std::size_t size, Serializati
     // length first.
     try {
       Cursor c(data, size);
-      c.U32();  // seq
-      const std::uint32_t sec = c.U32(), nsec = c.U32();
-      m.stamp_ns = TimestampNs(sec) * 1000000000 + TimestampNs(nsec);
+      m.stamp_ns = Ros1HeaderStamp(c);
       c.String32();  // frame_id
       if (m.compressed) {
         m.format = c.String32();
@@ -230,9 +232,7 @@ TimestampNs DecodeStamp(const std::uint8_t* data, std::size_t size, Serializatio
   if (s == Serialization::kRos1) {
     Cursor c(data, size);
     try {
-      c.U32();  // seq
-      const std::uint32_t sec = c.U32(), nsec = c.U32();
-      return TimestampNs(sec) * 1000000000 + TimestampNs(nsec);
+      return Ros1HeaderStamp(c);
     } catch (const Truncated& e) {
       throw InputError(where, "header", std::string("a ROS 1 header (") + e.what() + ")");
     }
@@ -240,13 +240,23 @@ TimestampNs DecodeStamp(const std::uint8_t* data, std::size_t size, Serializatio
   return Guard(where, "header", [&] {
     Cdr c(data, size, where);
     const std::int32_t sec = c.Prim<std::int32_t>();
-    const std::uint32_t nsec = c.Prim<std::uint32_t>();
-    return TimestampNs(sec) * 1000000000 + TimestampNs(nsec);
+    return StampNs(sec, c.Prim<std::uint32_t>());
   });
 }
 
 Image ToRgb(const ImageMessage& m, const std::string& where) {
-  cv::Mat rgb;
+  // The result written straight into the Image's buffer (no copy after the conversion).
+  Image out;
+  auto convert = [&out](const cv::Mat& src, int code) {
+    out.width = src.cols;
+    out.height = src.rows;
+    out.rgb.resize(std::size_t(src.total()) * 3);
+    cv::Mat rgb(src.rows, src.cols, CV_8UC3, out.rgb.data());
+    if (code < 0)
+      src.copyTo(rgb);
+    else
+      cv::cvtColor(src, rgb, code);
+  };
   if (m.compressed) {
     std::string fmt = m.format;
     for (char& ch : fmt) ch = char(std::tolower(static_cast<unsigned char>(ch)));
@@ -268,7 +278,7 @@ Image ToRgb(const ImageMessage& m, const std::string& where) {
       bgr.release();
     }
     if (bgr.empty()) throw InputError(where, "data", "a JPEG or PNG image that decodes");
-    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    convert(bgr, cv::COLOR_BGR2RGB);
   } else {
     const std::string& e = m.encoding;
     int channels = 0, depth = CV_8U;
@@ -312,34 +322,27 @@ Image ToRgb(const ImageMessage& m, const std::string& where) {
     // ROS names a Bayer pattern by its first two pixels, OpenCV by the second row's second and
     // third (cv_bridge's mapping).
     if (base == "bayer_rggb8")
-      cv::cvtColor(eight, rgb, cv::COLOR_BayerBG2RGB);
+      convert(eight, cv::COLOR_BayerBG2RGB);
     else if (base == "bayer_bggr8")
-      cv::cvtColor(eight, rgb, cv::COLOR_BayerRG2RGB);
+      convert(eight, cv::COLOR_BayerRG2RGB);
     else if (base == "bayer_gbrg8")
-      cv::cvtColor(eight, rgb, cv::COLOR_BayerGR2RGB);
+      convert(eight, cv::COLOR_BayerGR2RGB);
     else if (base == "bayer_grbg8")
-      cv::cvtColor(eight, rgb, cv::COLOR_BayerGB2RGB);
+      convert(eight, cv::COLOR_BayerGB2RGB);
     else if (base.rfind("bayer_", 0) == 0)
       throw InputError(where, "encoding",
                        "a Bayer pattern rggb, bggr, gbrg or grbg, got '" + e + "'");
     else if (e == "rgb8")
-      rgb = eight.clone();
+      convert(eight, -1);
     else if (e == "bgr8" || e == "8UC3")
-      cv::cvtColor(eight, rgb, cv::COLOR_BGR2RGB);
+      convert(eight, cv::COLOR_BGR2RGB);
     else if (e == "rgba8")
-      cv::cvtColor(eight, rgb, cv::COLOR_RGBA2RGB);
+      convert(eight, cv::COLOR_RGBA2RGB);
     else if (e == "bgra8" || e == "8UC4")
-      cv::cvtColor(eight, rgb, cv::COLOR_BGRA2RGB);
+      convert(eight, cv::COLOR_BGRA2RGB);
     else
-      cv::cvtColor(eight, rgb, cv::COLOR_GRAY2RGB);
+      convert(eight, cv::COLOR_GRAY2RGB);
   }
-  Image out;
-  out.width = rgb.cols;
-  out.height = rgb.rows;
-  out.rgb.resize(std::size_t(out.width) * std::size_t(out.height) * 3);
-  for (int v = 0; v < rgb.rows; ++v)
-    std::memcpy(&out.rgb[std::size_t(v) * std::size_t(out.width) * 3], rgb.ptr(v),
-                std::size_t(out.width) * 3);
   return out;
 }
 

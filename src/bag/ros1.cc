@@ -4,8 +4,8 @@
 // rosbag_storage is not used to read the container: it overflows a heap buffer on a damaged
 // record header (ros::Header::parse, found by the ros1 fuzz target) and refuses a bag cut short
 // (its index, at the end, is lost). This reader checks every length against what is there, keeps
-// what comes before any damage, and reads the counts from the index when it is whole. The
-// messages themselves are decoded with Debian's roscpp_serialization and sensor_msgs
+// what comes before any damage, and reads the counts from the index when it is whole. CameraInfo
+// and JointState are decoded with Debian's roscpp_serialization and sensor_msgs, images in place
 // (messages.cc).
 
 #include <algorithm>
@@ -65,7 +65,7 @@ TimestampNs Time(const Fields& f, const char* name) {
   std::uint64_t t = 0;
   if (!Field(f, name, &t)) return -1;
   const std::uint32_t sec = std::uint32_t(t & 0xffffffffu), nsec = std::uint32_t(t >> 32);
-  return TimestampNs(sec) * 1000000000 + TimestampNs(nsec);
+  return StampNs(sec, nsec);
 }
 
 // One record in a buffer: where its header and data lie.
@@ -130,11 +130,7 @@ class Ros1Bag : public Bag {
       const auto it = conn_topic_.find(conn);
       if (it == conn_topic_.end()) return;
       Topic& topic = topics_[it->second];
-      if (counting_) {
-        if (topic.count == 0 || t < topic.first_ns) topic.first_ns = t;
-        topic.last_ns = std::max(topic.last_ns, t);
-        ++topic.count;
-      }
+      if (counting_) topic.Count(t);
       if (!wanted(it->second)) return;
       Message m;
       m.topic = it->second;
@@ -148,29 +144,19 @@ class Ros1Bag : public Bag {
     std::vector<std::uint8_t> rec, chunk;
     Fields h;
     while (at < size_) {
-      std::uint8_t len[4];
-      std::uint32_t hl, dl;
-      if (!ReadAt(at, 4, len)) break;
-      std::memcpy(&hl, len, 4);
-      if (hl > size_ - at - 4 || !ReadAt(at + 4 + hl, 4, len)) {
-        Warn("the file ends inside the record at byte " + std::to_string(at) +
-             " (cut short): what came before is kept");
-        return;
-      }
-      std::memcpy(&dl, len, 4);
-      if (dl > size_ - at - 8 - hl || hl + std::uint64_t(dl) > kMaxChunkBytes) {
-        Warn("the record at byte " + std::to_string(at) +
-             " runs past the end of the file (cut short or damaged): what came before is kept");
-        return;
-      }
-      rec.resize(std::size_t(hl) + dl);
-      if (!ReadAt(at + 4, hl, rec.data()) || !ReadAt(at + 8 + hl, dl, rec.data() + hl)) return;
+      std::size_t hl = 0;
       std::uint8_t op = 0;
-      if (!ParseFields(rec.data(), hl, &h) || !Field(h, "op", &op)) {
-        Warn("the record at byte " + std::to_string(at) + " has a damaged header: what came " +
-             "before is kept");
+      std::uint64_t next = 0;
+      const Got got = ReadRecord(at, &rec, &hl, &h, &op, &next);
+      if (got != Got::kRecord) {
+        Warn("the record at byte " + std::to_string(at) +
+             (got == Got::kCutShort  ? " is cut short (the file ends inside it)"
+              : got == Got::kPastEnd ? " runs past the end of the file (cut short or damaged)"
+                                     : " has a damaged header") +
+             ": what came before is kept");
         return;
       }
+      const std::size_t dl = rec.size() - hl;
       if (op == kConnection) OnConnection(h, rec.data() + hl, dl);
       if (op == kMessageData) on_message(h, rec.data() + hl, dl, {0, at + 8 + hl, dl});
       if (op == kChunk) {
@@ -181,7 +167,7 @@ class Ros1Bag : public Bag {
           Warn("chunk at byte " + std::to_string(at) + ": " + why + ": its messages are skipped");
         }
       }
-      at += 8 + std::uint64_t(hl) + dl;
+      at = next;
     }
   }
 
@@ -196,22 +182,15 @@ class Ros1Bag : public Bag {
     ChunkCache::Chunk chunk = cache_.Get(ref.a);
     if (!chunk) {
       const std::uint64_t at = ref.a - 1;
-      std::uint8_t len[4];
-      std::uint32_t hl = 0, dl = 0;
       std::vector<std::uint8_t>& rec = read_buffer_;  // kept from read to read (mcap.cc)
       std::vector<std::uint8_t> records = cache_.TakeSpare();
+      std::size_t hl = 0;
+      std::uint8_t op = 0;
+      std::uint64_t next = 0;
       Fields h;
       std::string why = "a chunk that reads (it did when the bag was indexed)";
-      bool ok = ReadAt(at, 4, len);
-      if (ok) std::memcpy(&hl, len, 4);
-      ok = ok && hl <= size_ - at - 4 && ReadAt(at + 4 + hl, 4, len);
-      if (ok) std::memcpy(&dl, len, 4);
-      ok = ok && dl <= size_ - at - 8 - hl && hl + std::uint64_t(dl) <= kMaxChunkBytes;
-      if (ok) {
-        rec.resize(std::size_t(hl) + dl);
-        ok = ReadAt(at + 4, hl, rec.data()) && ReadAt(at + 8 + hl, dl, rec.data() + hl) &&
-             ParseFields(rec.data(), hl, &h) && Unchunk(h, rec.data() + hl, dl, &records, &why);
-      }
+      const bool ok = ReadRecord(at, &rec, &hl, &h, &op, &next) == Got::kRecord && op == kChunk &&
+                      Unchunk(h, rec.data() + hl, rec.size() - hl, &records, &why);
       if (!ok) throw InputError(path_, "chunk at byte " + std::to_string(at), why);
       chunk = std::make_shared<const std::vector<std::uint8_t>>(std::move(records));
       cache_.Put(ref.a, chunk);
@@ -222,6 +201,27 @@ class Ros1Bag : public Bag {
  private:
   bool ReadAt(std::uint64_t offset, std::size_t n, std::uint8_t* out) const {
     return file_.ReadAt(offset, n, out);
+  }
+
+  enum class Got { kRecord, kCutShort, kPastEnd, kDamagedHeader };
+  // The record at byte `at` of the file: its header and data in `rec` (the header its first
+  // `header_len` bytes), the header's fields in `h` and its op in `op`, `next` the byte after it.
+  Got ReadRecord(std::uint64_t at, std::vector<std::uint8_t>* rec, std::size_t* header_len,
+                 Fields* h, std::uint8_t* op, std::uint64_t* next) const {
+    std::uint8_t len[4];
+    std::uint32_t hl, dl;
+    if (!ReadAt(at, 4, len)) return Got::kCutShort;
+    std::memcpy(&hl, len, 4);
+    if (hl > size_ - at - 4 || !ReadAt(at + 4 + hl, 4, len)) return Got::kCutShort;
+    std::memcpy(&dl, len, 4);
+    if (dl > size_ - at - 8 - hl || hl + std::uint64_t(dl) > kMaxChunkBytes) return Got::kPastEnd;
+    rec->resize(std::size_t(hl) + dl);
+    if (!ReadAt(at + 4, hl, rec->data()) || !ReadAt(at + 8 + hl, dl, rec->data() + hl))
+      return Got::kCutShort;
+    *header_len = hl;
+    *next = at + 8 + hl + dl;
+    if (!ParseFields(rec->data(), hl, h) || !Field(*h, "op", op)) return Got::kDamagedHeader;
+    return Got::kRecord;
   }
 
   static bool Unchunk(const Fields& h, const std::uint8_t* data, std::size_t n,
@@ -281,21 +281,8 @@ class Ros1Bag : public Bag {
     std::size_t header_len = 0;
     Fields h;
     std::uint8_t op = 0;
-    // The record at `at` into rec (header, then data), h and op; `next` the record after it.
     auto read_record = [&](std::uint64_t at, std::uint64_t* next) {
-      std::uint8_t len[4];
-      std::uint32_t hl, dl;
-      if (!ReadAt(at, 4, len)) return false;
-      std::memcpy(&hl, len, 4);
-      if (hl > size_ - at - 4 || !ReadAt(at + 4 + hl, 4, len)) return false;
-      std::memcpy(&dl, len, 4);
-      if (dl > size_ - at - 8 - hl || hl + std::uint64_t(dl) > kMaxChunkBytes) return false;
-      rec.resize(std::size_t(hl) + dl);
-      if (!ReadAt(at + 4, hl, rec.data()) || !ReadAt(at + 8 + hl, dl, rec.data() + hl))
-        return false;
-      header_len = hl;
-      *next = at + 8 + hl + dl;
-      return ParseFields(rec.data(), hl, &h) && Field(h, "op", &op);
+      return ReadRecord(at, &rec, &header_len, &h, &op, next) == Got::kRecord;
     };
     std::uint64_t next = 0, index_pos = 0;
     if (!read_record(kMagicSize, &next) || op != kBagHeader || !Field(h, "index_pos", &index_pos) ||
@@ -331,10 +318,7 @@ class Ros1Bag : public Bag {
           std::uint32_t sec, nsec;
           std::memcpy(&sec, p, 4);
           std::memcpy(&nsec, p + 4, 4);
-          const TimestampNs time = TimestampNs(sec) * 1000000000 + TimestampNs(nsec);
-          if (t.count == 0 || time < t.first_ns) t.first_ns = time;
-          t.last_ns = std::max(t.last_ns, time);
-          ++t.count;
+          t.Count(StampNs(sec, nsec));
         }
       }
     }

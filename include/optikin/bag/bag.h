@@ -28,6 +28,12 @@ struct Topic {
   Serialization serialization = Serialization::kCdr;
   std::uint64_t count = 0;  // messages the bag holds on it (as far as it could be read)
   TimestampNs first_ns = 0, last_ns = 0;  // their receive times
+  // Counts one more message, received at `t`.
+  void Count(TimestampNs t) {
+    if (count == 0 || t < first_ns) first_ns = t;
+    if (count == 0 || t > last_ns) last_ns = t;
+    ++count;
+  }
 };
 
 // Where a message lies, for reading it again (opaque to users of Bag).
